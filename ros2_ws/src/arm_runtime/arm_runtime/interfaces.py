@@ -1,0 +1,108 @@
+"""Interface definitions read from the same ``.msg``/``.srv`` files real ROS 2 builds from.
+
+The standard Jazzy definitions come from rosbags' Jazzy typestore; the project's own come from
+the ``arm_interfaces`` package, found (first match wins) through
+
+1. ``ARM_INTERFACES_PATH`` (a directory holding ``msg/`` and ``srv/``),
+2. ``AMENT_PREFIX_PATH`` (``<prefix>/share/arm_interfaces``, where rosidl installs the files),
+3. the source workspace this module lives in (``ros2_ws/src/arm_interfaces``).
+
+A service ``pkg/srv/Name`` is registered as the two messages ``pkg/srv/Name_Request`` and
+``pkg/srv/Name_Response`` (rosidl's naming; their DDS types are ``pkg::srv::dds_::Name_Request_``).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import cache
+from pathlib import Path
+
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys.store import Typestore
+
+INTERFACE_PACKAGES = ("arm_interfaces",)
+
+# Jazzy definitions that rosbags' typestore does not carry (std_srvs; from ros2/common_interfaces).
+EXTRA_DEFINITIONS: dict[str, str] = {
+    "std_srvs/srv/Trigger": "---\nbool success\nstring message\n",
+    "std_srvs/srv/Empty": "---\n",
+    "std_srvs/srv/SetBool": "bool data\n---\nbool success\nstring message\n",
+}
+
+
+class InterfaceNotFoundError(FileNotFoundError):
+    """An interface package or type definition could not be located."""
+
+
+def find_interface_dir(package: str) -> Path:
+    """Directory holding ``msg/`` and ``srv/`` of ``package`` (search order in the module doc)."""
+    env = os.environ.get("ARM_INTERFACES_PATH")
+    if env and package == "arm_interfaces":
+        return Path(env)
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        candidate = Path(prefix) / "share" / package
+        if (candidate / "msg").is_dir() or (candidate / "srv").is_dir():
+            return candidate
+    for parent in Path(__file__).resolve().parents:
+        candidate = parent / "ros2_ws" / "src" / package
+        if candidate.is_dir():
+            return candidate
+        if parent.name == "src" and (parent / package).is_dir():
+            return parent / package
+    raise InterfaceNotFoundError(
+        f"interface package {package!r} not found: set ARM_INTERFACES_PATH, source a ROS 2 "
+        "workspace that installs it, or run from the source tree"
+    )
+
+
+def split_service(text: str) -> tuple[str, str]:
+    """Request and response halves of a ``.srv`` definition (split at the ``---`` line)."""
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        if line.strip() == "---":
+            return "\n".join(lines[:i]) + "\n", "\n".join(lines[i + 1 :]) + "\n"
+    raise ValueError("service definition has no '---' separator line")
+
+
+def _register_service(store: Typestore, name: str, text: str) -> None:
+    request, response = split_service(text)
+    types = {}
+    for suffix, body in (("_Request", request), ("_Response", response)):
+        # rosidl gives an empty structure one uint8 member (rosidl_parser/definition.py).
+        if not body.strip():
+            body = "uint8 structure_needs_at_least_one_member\n"
+        # rosbags' msg parser files every type under "msg/"; services live under "srv/".
+        (parsed,) = get_types_from_msg(body, name + suffix).values()
+        types[name + suffix] = parsed
+    store.register(types)
+
+
+def package_definitions(package: str) -> dict[str, str]:
+    """``{"pkg/msg/Name": text, "pkg/srv/Name": text}`` for every file of an interface package."""
+    root = find_interface_dir(package)
+    out: dict[str, str] = {}
+    for kind in ("msg", "srv"):
+        for path in sorted((root / kind).glob(f"*.{kind}")):
+            out[f"{package}/{kind}/{path.stem}"] = path.read_text()
+    return out
+
+
+@cache
+def typestore() -> Typestore:
+    """rosbags Jazzy typestore with the project's and the extra standard definitions registered."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    definitions = dict(EXTRA_DEFINITIONS)
+    for package in INTERFACE_PACKAGES:
+        definitions.update(package_definitions(package))
+    for name, text in definitions.items():
+        if "/srv/" in name:
+            _register_service(store, name, text)
+        else:
+            store.register(get_types_from_msg(text, name))
+    return store
+
+
+def message_definition(type_name: str) -> str:
+    """The ``ros2msg`` text of a registered message type (as stored in bags)."""
+    store = typestore()
+    return store.generate_msgdef(type_name)[0]

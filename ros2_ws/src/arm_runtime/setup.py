@@ -1,0 +1,23 @@
+from setuptools import find_packages, setup
+
+package_name = "arm_runtime"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["config/*.xml", "py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "pyyaml", "rosbags", "numpy", "cyclonedds"],
+    zip_safe=True,
+    maintainer="arm maintainers",
+    maintainer_email="maintainers@example.org",
+    description="rclpy seam, embedded Cyclone DDS runtime, interface types, bags, armctl",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": ["armctl = arm_runtime.cli:main"],
+    },
+)
