@@ -1,0 +1,1 @@
+"""Swing-up and balance controllers for the underactuated arm (core: no ROS imports)."""

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>arm_controller</name>
+  <version>0.1.0</version>
+  <description>Swing-up and balance controllers for the underactuated three-link arm: the
+    region-switching law of Lai, Zhang and Wu (2011) with LQR balance, a torque-limited variant,
+    headless episodes and sweeps (core, no ROS), and the swingup node.</description>
+  <maintainer email="maintainers@example.org">arm maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>arm_model</exec_depend>
+  <exec_depend>arm_runtime</exec_depend>
+  <exec_depend>arm_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
