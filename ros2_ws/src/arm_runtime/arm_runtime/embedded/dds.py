@@ -1,0 +1,283 @@
+"""The Cyclone DDS layer: loopback config, DDS type generation, raw-bytes readers and writers.
+
+Samples are written and taken as already-serialized CDR bytes through cyclonedds' C layer
+(``ddspy_write`` / ``ddspy_take``), so that exactly one serializer (rosbags', see
+``messages``) defines the wire form. The ``IdlStruct`` classes generated here from the same
+definitions only give topics their DDS type name (``pkg::msg::dds_::Name_``) and XTypes type
+information; they are final, keyless and XCDR1 like rmw_cyclonedds_cpp's types.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from rosbags.typesys.base import Nodetype
+
+from arm_runtime.embedded import messages
+
+CONFIG_FILE = "cyclonedds-loopback.xml"
+_MASK_ANY = 3 | 12 | 112  # SampleState.Any | ViewState.Any | InstanceState.Any
+REQUEST_HEADER_SIZE = 16  # uint64 guid + int64 seq (rmw_cyclonedds cdds_request_header_t)
+
+
+def loopback_config_path() -> Path:
+    """The shipped loopback-only Cyclone DDS configuration."""
+    return Path(str(resources.files("arm_runtime") / "config" / CONFIG_FILE))
+
+
+def ensure_dds_config() -> str:
+    """Point CYCLONEDDS_URI at the loopback config unless the user set it; returns the value.
+
+    Cyclone reads the variable when the first participant of the process is created, so this
+    runs before any participant exists (``participant()`` calls it).
+    """
+    current = os.environ.get("CYCLONEDDS_URI")
+    if current:
+        return current
+    uri = loopback_config_path().as_uri()
+    os.environ["CYCLONEDDS_URI"] = uri
+    return uri
+
+
+def domain_id_from_env() -> int:
+    """ROS_DOMAIN_ID (0 when unset), validated like rcl (0..232)."""
+    raw = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not raw:
+        return 0
+    try:
+        value = int(raw)
+    except ValueError as exc:
+        raise ValueError(f"ROS_DOMAIN_ID must be an integer, got {raw!r}") from exc
+    if not 0 <= value <= 232:
+        raise ValueError(f"ROS_DOMAIN_ID must be in [0, 232], got {value}")
+    return value
+
+
+# --------------------------------------------------------------------------- types
+
+
+def _idl_base(base: str, bound: int) -> Any:
+    from cyclonedds.idl import types as t
+
+    if base == "string":
+        return t.bounded_str[bound] if bound else str
+    mapping = {
+        "bool": bool,
+        "byte": t.byte,
+        "char": t.uint8,  # rosidl maps char to uint8
+        "int8": t.int8,
+        "uint8": t.uint8,
+        "int16": t.int16,
+        "uint16": t.uint16,
+        "int32": t.int32,
+        "uint32": t.uint32,
+        "int64": t.int64,
+        "uint64": t.uint64,
+        "float32": t.float32,
+        "float64": t.float64,
+    }
+    return mapping[base]
+
+
+def _idl_field(desc: Any) -> Any:
+    from cyclonedds.idl import types as t
+
+    kind, detail = desc
+    if kind == Nodetype.BASE:
+        return _idl_base(*detail)
+    if kind == Nodetype.NAME:
+        return idl_struct(detail)
+    sub, length = detail
+    inner = _idl_field(sub)
+    if kind == Nodetype.ARRAY:
+        return t.array[inner, length]
+    return t.sequence[inner, length] if length else t.sequence[inner]
+
+
+def dds_type_name(type_name: str) -> str:
+    """``pkg/msg/Name`` -> ``pkg::msg::dds_::Name_`` (services: ``pkg::srv::dds_::Name_Request_``)."""
+    pkg, kind, name = type_name.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+@cache
+def idl_struct(type_name: str, request_header: bool = False) -> Any:
+    """A final, keyless IdlStruct class for ``type_name`` (with the 16-byte header if asked)."""
+    from cyclonedds.idl import make_idl_struct
+    from cyclonedds.idl import types as t
+
+    _consts, fields = messages.fielddefs()[type_name]
+    members: dict[str, Any] = {}
+    if request_header:
+        members["client_guid"] = t.uint64
+        members["sequence_number"] = t.int64
+    for name, desc in fields:
+        members[name] = _idl_field(desc)
+    class_name = type_name.split("/")[-1] + "_"
+    return make_idl_struct(class_name, dds_type_name(type_name), members)
+
+
+# --------------------------------------------------------------------------- entities
+
+
+def delete_entity(entity: Any) -> None:
+    """Delete a DDS entity now instead of at garbage collection (idempotent)."""
+    entity.__del__()
+
+
+class Participant:
+    """One DDS participant per context, with a waitset that executors block on."""
+
+    def __init__(self, domain_id: int) -> None:
+        from cyclonedds.core import GuardCondition, WaitSet
+        from cyclonedds.domain import DomainParticipant
+
+        ensure_dds_config()
+        self.domain_id = domain_id
+        self.dp = DomainParticipant(domain_id)
+        self.waitset = WaitSet(self.dp)
+        self.guard = GuardCondition(self.dp)
+        self.waitset.attach(self.guard)
+        self._topics: dict[tuple[str, str, bool], Any] = {}
+        self._lock = threading.Lock()
+
+    @property
+    def gid(self) -> bytes:
+        return bytes(self.dp.guid.bytes)
+
+    def topic(self, dds_name: str, type_name: str, request_header: bool = False) -> Any:
+        """The (shared) Topic entity of ``dds_name`` with the DDS type of ``type_name``."""
+        from cyclonedds.topic import Topic
+
+        key = (dds_name, type_name, request_header)
+        with self._lock:
+            topic = self._topics.get(key)
+            if topic is None:
+                topic = Topic(self.dp, dds_name, idl_struct(type_name, request_header))
+                self._topics[key] = topic
+            return topic
+
+    def wake(self) -> None:
+        """Make a blocked ``wait`` return (new entities, shutdown, completed futures)."""
+        self.guard.set(True)
+
+    def wait(self, timeout_ns: int) -> None:
+        from cyclonedds.util import duration
+
+        if timeout_ns < 0:
+            self.waitset.wait(duration(infinite=True))
+        else:
+            self.waitset.wait(timeout_ns)
+        self.guard.set(False)
+
+    def close(self) -> None:
+        """Delete the participant and everything in it (peers see it leave at once)."""
+        self._topics.clear()
+        delete_entity(self.waitset)
+        delete_entity(self.guard)
+        delete_entity(self.dp)
+
+
+class RawWriter:
+    """A DataWriter that writes pre-serialized CDR bytes."""
+
+    def __init__(self, participant: Participant, topic: Any, qos: Any) -> None:
+        from cyclonedds.pub import DataWriter
+
+        self._writer = DataWriter(participant.dp, topic, qos=qos)
+        self._ref = self._writer._ref
+        from cyclonedds._clayer import ddspy_write
+
+        self._write = ddspy_write
+
+    def write(self, data: bytes) -> None:
+        ret = self._write(self._ref, data)
+        if ret < 0:
+            from cyclonedds.core import DDSException
+
+            raise DDSException(ret, "while writing a sample")
+
+    @property
+    def instance_handle(self) -> int:
+        """The writer's 64-bit instance handle as unsigned (rmw_cyclonedds's ``pubiid``)."""
+        return int(self._writer.instance_handle) & 0xFFFFFFFFFFFFFFFF
+
+    @property
+    def gid(self) -> bytes:
+        return bytes(self._writer.guid.bytes)
+
+    def matched_count(self) -> int:
+        return len(self._writer.get_matched_subscriptions())
+
+    def matched_subscriptions(self) -> list[Any]:
+        from cyclonedds.builtin import DcpsEndpoint
+
+        out: list[DcpsEndpoint] = []
+        for handle in self._writer.get_matched_subscriptions():
+            try:
+                out.append(self._writer.get_matched_subscription_data(handle))
+            except Exception:
+                continue
+        return out
+
+    def close(self) -> None:
+        delete_entity(self._writer)
+
+
+class RawReader:
+    """A DataReader whose samples come out as ``(bytes, SampleInfo)``, attached to a waitset."""
+
+    def __init__(self, participant: Participant, topic: Any, qos: Any) -> None:
+        from cyclonedds._clayer import ddspy_take
+        from cyclonedds.core import ReadCondition
+        from cyclonedds.sub import DataReader
+
+        self._participant = participant
+        self._reader = DataReader(participant.dp, topic, qos=qos)
+        self._ref = self._reader._ref
+        self._take = ddspy_take
+        self._condition = ReadCondition(self._reader, _MASK_ANY)
+        participant.waitset.attach(self._condition)
+
+    def take(self, limit: int = 256) -> list[tuple[bytes, Any]]:
+        """Up to ``limit`` valid samples (invalid ones - dispose/unregister notices - dropped)."""
+        ret = self._take(self._ref, _MASK_ANY, limit)
+        if isinstance(ret, int):
+            return []
+        return [(data, info) for data, info in ret if info.valid_data]
+
+    @property
+    def gid(self) -> bytes:
+        return bytes(self._reader.guid.bytes)
+
+    def matched_publications(self) -> list[Any]:
+        out = []
+        for handle in self._reader.get_matched_publications():
+            try:
+                out.append(self._reader.get_matched_publication_data(handle))
+            except Exception:
+                continue
+        return out
+
+    def matched_count(self) -> int:
+        return len(self._reader.get_matched_publications())
+
+    def matched_publication(self, handle: int) -> Any:
+        """Discovery data of the matched writer with this instance handle (None if gone)."""
+        try:
+            return self._reader.get_matched_publication_data(handle)
+        except Exception:
+            return None
+
+    def close(self) -> None:
+        try:
+            self._participant.waitset.detach(self._condition)
+        except Exception:
+            pass
+        delete_entity(self._condition)
+        delete_entity(self._reader)
