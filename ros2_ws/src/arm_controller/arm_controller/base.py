@@ -11,6 +11,13 @@ A controller is constructed from a model and a parameter mapping, and is then dr
     ctrl.transitions       # every mode change: time, from, to, condition, E - E0
 
 Register a new controller with ``@register_controller("name")`` on a ``Controller`` subclass.
+
+Conventions the episode, sweep and bag report rely on: the mode name ``"balance"`` means the
+balancing (catch) law is active; a run counts as balanced when the last mode is ``"balance"``
+and the final state is in the Lai 2011 balance region (eq. (8)). Sweeps call
+``Controller.batch_law()``: a controller that returns a vectorized :class:`BatchLaw` runs all
+trajectories at once; otherwise (the default, ``None``) :func:`make_batch_law` falls back to a
+:class:`LoopBatchLaw` that drives one controller instance per trajectory.
 """
 
 from __future__ import annotations
@@ -21,9 +28,8 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
-
 from arm_model import ArmModel
+from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
@@ -114,6 +120,91 @@ class Controller(ABC):
     def status(self) -> ControllerStatus:
         """Diagnostics of the last compute()."""
 
+    def batch_law(self) -> BatchLaw | None:
+        """A vectorized version of this controller for sweeps, or None (loop fallback)."""
+        return None
+
+
+class BatchLaw(ABC):
+    """A controller law over B trajectories at once, with per-trajectory mode bookkeeping.
+
+    ``compute(t, q, dq)`` takes (B, N) arrays and returns (B, m) active torques (saturated);
+    after each call ``modes`` (B,) holds indices into ``mode_names`` and ``saturated`` (B, m)
+    flags the clipped commands. ``entered_first[name]`` / ``entered_last[name]`` hold, per
+    trajectory, the first and the latest time the mode was entered (NaN if never).
+    """
+
+    mode_names: tuple[str, ...] = ()
+
+    def reset(self, batch: int) -> None:
+        self.batch = batch
+        self.modes = np.full(batch, -1, dtype=np.int64)
+        self.saturated = np.zeros((batch, 0), dtype=bool)
+        self.transition_count = np.zeros(batch, dtype=np.int64)
+        self.entered_first: dict[str, Array] = {}
+        self.entered_last: dict[str, Array] = {}
+        #: (trajectory index, time, from index, to index) for every mode change
+        self.events: list[tuple[int, float, int, int]] = []
+
+    def _note_modes(self, t: float, new: NDArray[np.int64]) -> None:
+        """Record the mode changes of this step (cheap when nothing changes)."""
+        changed = np.flatnonzero(new != self.modes)
+        if changed.size:
+            for index in np.unique(new[changed]):
+                name = self.mode_names[int(index)]
+                rows = changed[new[changed] == index]
+                first = self.entered_first.setdefault(name, np.full(self.batch, np.nan))
+                last = self.entered_last.setdefault(name, np.full(self.batch, np.nan))
+                first[rows] = np.where(np.isnan(first[rows]), t, first[rows])
+                last[rows] = t
+            self.transition_count[changed] += 1
+            old = self.modes[changed]
+            self.events.extend(zip(changed.tolist(), [t] * changed.size, old.tolist(),
+                                   new[changed].tolist(), strict=True))
+            self.modes = np.array(new, dtype=np.int64)
+
+    def mode_of(self, name: str) -> NDArray[np.bool_]:
+        """Which trajectories are in mode ``name`` now."""
+        if name not in self.mode_names:
+            return np.zeros(self.batch, dtype=bool)
+        return self.modes == self.mode_names.index(name)
+
+    @abstractmethod
+    def compute(self, t: float, q: Array, dq: Array) -> Array:
+        """(B, m) active torques for (B, N) states."""
+
+
+class LoopBatchLaw(BatchLaw):
+    """Fallback for controllers without a vectorized law: one instance per trajectory."""
+
+    def __init__(self, controllers: Sequence[Controller]) -> None:
+        self.controllers = list(controllers)
+        self.mode_names = ()
+        self.reset(len(self.controllers))
+
+    def reset(self, batch: int) -> None:
+        if batch != len(self.controllers):
+            raise ControllerError(f"batch must equal the number of controllers "
+                                  f"({len(self.controllers)}), got {batch}")
+        super().reset(batch)
+        for ctrl in self.controllers:
+            ctrl.reset()
+
+    def compute(self, t: float, q: Array, dq: Array) -> Array:
+        out = np.empty((self.batch, len(self.controllers[0].model.active_joints)))
+        new = np.empty(self.batch, dtype=np.int64)
+        saturated = np.zeros(out.shape, dtype=bool)
+        for i, ctrl in enumerate(self.controllers):
+            out[i] = ctrl.compute(t, q[i], dq[i])
+            status = ctrl.status()
+            if status.mode not in self.mode_names:
+                self.mode_names = (*self.mode_names, status.mode)
+            new[i] = self.mode_names.index(status.mode)
+            saturated[i] = status.saturated or False
+        self._note_modes(t, new)
+        self.saturated = saturated
+        return out
+
 
 C = TypeVar("C", bound=type[Controller])
 _REGISTRY: dict[str, type[Controller]] = {}
@@ -138,6 +229,20 @@ def make_controller(name: str, model: ArmModel, params: Mapping[str, Any] | None
     if name not in _REGISTRY:
         raise ControllerError(f"unknown controller {name!r}; available: {sorted(_REGISTRY)}")
     return _REGISTRY[name](model, params, torque_limits)
+
+
+def make_batch_law(name: str, model: ArmModel, batch: int,
+                   params: Mapping[str, Any] | None = None,
+                   torque_limits: Sequence[float] | None = None) -> BatchLaw:
+    """The vectorized law of controller ``name`` for ``batch`` trajectories, or the loop
+    fallback (one controller per trajectory) when the controller has none."""
+    first = make_controller(name, model, params, torque_limits)
+    law = first.batch_law()
+    if law is None:
+        law = LoopBatchLaw([first] + [make_controller(name, model, params, torque_limits)
+                                      for _ in range(batch - 1)])
+    law.reset(batch)
+    return law
 
 
 def _load_builtin() -> None:

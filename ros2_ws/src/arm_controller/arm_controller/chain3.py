@@ -1,0 +1,186 @@
+"""Closed-form 3-link chain terms for the per-step hot path (scalars) and batches (arrays).
+
+The same arithmetic serves Python floats (``math.cos``) and numpy arrays (``np.cos``), so the
+single-trajectory fast path and the vectorized batch path agree to rounding. It evaluates the
+dynamics of ``arm_model.rigid`` (same absolute-angle formulation, same coefficients
+``model.coefficients``) without building matrices:
+
+    H(phi) ddphi + c(phi, dphi) + dP/dphi = S^-T tau,   ddq = S^-1 ddphi,
+
+with phi = S q the absolute link angles, H_jk = a_jk cos(phi_j - phi_k),
+c_j = sum_k a_jk sin(phi_j - phi_k) dphi_k^2, P = sum_j beta_j cos phi_j (Lai 2011 eq. (3)),
+and (S^-T tau)_j = tau_j - tau_{j+1}. H is inverted by cofactors (it is SPD).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+from arm_model import ArmModel
+
+# Scalars or numpy arrays: the formulas below are written once for both.
+Num = Any
+
+
+class Coefficients3(NamedTuple):
+    a11: float
+    a22: float
+    a33: float
+    a12: float
+    a13: float
+    a23: float
+    b1: float
+    b2: float
+    b3: float
+    f1: float
+    f2: float
+    f3: float
+
+    @classmethod
+    def from_model(cls, model: ArmModel) -> Coefficients3:
+        if model.n != 3:
+            raise ValueError(f"model.n must be 3 for the closed-form chain (got {model.n})")
+        c = model.coefficients
+        a, b, f = c.a, c.beta, c.friction
+        return cls(float(a[0, 0]), float(a[1, 1]), float(a[2, 2]), float(a[0, 1]),
+                   float(a[0, 2]), float(a[1, 2]), float(b[0]), float(b[1]), float(b[2]),
+                   float(f[0]), float(f[1]), float(f[2]))
+
+
+Trig = Callable[[Num], Num]
+
+
+def make_accelerations(co: Coefficients3, cos: Trig = math.cos,
+                       sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num]]:
+    """``acc(q1, q2, q3, v1, v2, v3, t1, t2, t3) -> ddq`` for full joint torques: Lai 2011
+    eq. (1) solved for ddq. Constants are bound as closure locals because this is the hot
+    path; pass ``np.cos, np.sin`` for arrays."""
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
+    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
+
+    def acc(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
+            cos: Trig = cos, sin: Trig = sin) -> tuple[Num, Num, Num]:
+        q23 = q2 + q3
+        h12 = a12 * cos(q2)
+        h13 = a13 * cos(q23)
+        h23 = a23 * cos(q3)
+        s12 = a12 * sin(q2)      # a12 sin(phi2 - phi1)
+        s13 = a13 * sin(q23)     # a13 sin(phi3 - phi1)
+        s23 = a23 * sin(q3)      # a23 sin(phi3 - phi2)
+        w2 = v1 + v2
+        w3 = w2 + v3
+        u2 = t2 - f2 * v2
+        u3 = t3 - f3 * v3
+        w1s = v1 * v1
+        w2s = w2 * w2
+        w3s = w3 * w3
+        p2 = q1 + q2
+        # r = S^-T (tau - friction dq) - c - dP/dphi
+        r1 = t1 - f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p2 + q3)
+        # Cofactors of the symmetric H = [[a11 h12 h13] [h12 a22 h23] [h13 h23 a33]].
+        c11 = a22a33 - h23 * h23
+        c12 = h13 * h23 - h12 * a33
+        c13 = h12 * h23 - h13 * a22
+        c22 = a11a33 - h13 * h13
+        c23 = h12 * h13 - a11 * h23
+        c33 = a11a22 - h12 * h12
+        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+        y1 = (c11 * r1 + c12 * r2 + c13 * r3) * inv
+        y2 = (c12 * r1 + c22 * r2 + c23 * r3) * inv
+        y3 = (c13 * r1 + c23 * r2 + c33 * r3) * inv
+        return y1, y2 - y1, y3 - y2
+
+    return acc
+
+
+def make_lai_terms(co: Coefficients3, cos: Trig = math.cos,
+                   sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num]]:
+    """``terms(q1, q2, q3, v1, v2, v3) -> (F3, A3, B3, E)`` for joint 2 passive.
+
+    F3(x), A3(x), B3(x) are Lai 2011 eq. (6) (third rows of M^-1(-C-G) and of M^-1[:, (1, 3)]),
+    E is eq. (2). Row 3 of M^-1 = S^-1 H^-1 S^-T is (row 3 - row 2 of H^-1) S^-T, so with the
+    cofactors c_jk of H: A3 = (c13 - c12) / det and B3 = (c33 - 2 c23 + c22) / det, which is
+    v^T H^-1 v > 0 for v = (0, -1, 1) (the paper's B3 > 0 argument below eq. (12)).
+    """
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
+    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
+
+    def terms(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, cos: Trig = cos,
+              sin: Trig = sin) -> tuple[Num, Num, Num, Num]:
+        q23 = q2 + q3
+        p2 = q1 + q2
+        p3 = p2 + q3
+        h12 = a12 * cos(q2)
+        h13 = a13 * cos(q23)
+        h23 = a23 * cos(q3)
+        s12 = a12 * sin(q2)
+        s13 = a13 * sin(q23)
+        s23 = a23 * sin(q3)
+        w2 = v1 + v2
+        w3 = w2 + v3
+        w1s = v1 * v1
+        w2s = w2 * w2
+        w3s = w3 * w3
+        u2 = -f2 * v2
+        u3 = -f3 * v3
+        r1 = -f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p3)
+        c11 = a22a33 - h23 * h23
+        c12 = h13 * h23 - h12 * a33
+        c13 = h12 * h23 - h13 * a22
+        c22 = a11a33 - h13 * h13
+        c23 = h12 * h13 - a11 * h23
+        c33 = a11a22 - h12 * h12
+        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+        f3_ = ((c13 - c12) * r1 + (c23 - c22) * r2 + (c33 - c23) * r3) * inv
+        a3_ = (c13 - c12) * inv
+        b3_ = (c33 - 2.0 * c23 + c22) * inv
+        energy = (0.5 * (a11 * w1s + a22 * w2s + a33 * w3s)
+                  + (h12 * w2 + h13 * w3) * v1 + h23 * w2 * w3
+                  + b1 * cos(q1) + b2 * cos(p2) + b3 * cos(p3))
+        return f3_, a3_, b3_, energy
+
+    return terms
+
+
+def make_rk4(co: Coefficients3, cos: Trig = math.cos,
+             sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num, Num, Num]]:
+    """``step(q1, q2, q3, v1, v2, v3, t1, t2, t3, dt) -> x_next``: one classical RK4 step with
+    the torque held over the step (ZOH), as ``arm_model.rk4_step``. Floats by default; pass
+    ``np.cos, np.sin`` for (B,) arrays (identical arithmetic, so both agree to rounding)."""
+    acc = make_accelerations(co, cos, sin)
+
+    def step(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
+             dt: float) -> tuple[Num, Num, Num, Num, Num, Num]:
+        h = 0.5 * dt
+        k1a, k1b, k1c = acc(q1, q2, q3, v1, v2, v3, t1, t2, t3)
+        m1 = v1 + h * k1a
+        m2 = v2 + h * k1b
+        m3 = v3 + h * k1c
+        k2a, k2b, k2c = acc(q1 + h * v1, q2 + h * v2, q3 + h * v3, m1, m2, m3, t1, t2, t3)
+        n1 = v1 + h * k2a
+        n2 = v2 + h * k2b
+        n3 = v3 + h * k2c
+        k3a, k3b, k3c = acc(q1 + h * m1, q2 + h * m2, q3 + h * m3, n1, n2, n3, t1, t2, t3)
+        o1 = v1 + dt * k3a
+        o2 = v2 + dt * k3b
+        o3 = v3 + dt * k3c
+        k4a, k4b, k4c = acc(q1 + dt * n1, q2 + dt * n2, q3 + dt * n3, o1, o2, o3, t1, t2, t3)
+        s = dt / 6.0
+        return (q1 + s * (v1 + 2.0 * (m1 + n1) + o1), q2 + s * (v2 + 2.0 * (m2 + n2) + o2),
+                q3 + s * (v3 + 2.0 * (m3 + n3) + o3), v1 + s * (k1a + 2.0 * (k2a + k3a) + k4a),
+                v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
+
+    return step
+
+
+def rk4_step_batch(co: Coefficients3, x: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+    """RK4 step with ZOH for a batch: x (B, 6), tau (B, 3) full torques -> (B, 6)."""
+    step = make_rk4(co, np.cos, np.sin)
+    return np.stack(step(*x.T, *tau.T, dt), axis=-1)
