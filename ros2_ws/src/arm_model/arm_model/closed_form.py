@@ -12,12 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._typing import Array
 from .errors import ParameterError
 from .parameters import ArmParameters
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -8,13 +8,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from . import rigid
+from ._typing import Array
 from .model import ArmModel, as_state
-
-Array = NDArray[np.float64]
 
 
 def wrap_angle(angle: ArrayLike) -> Array:

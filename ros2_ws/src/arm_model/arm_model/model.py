@@ -22,14 +22,13 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from . import rigid
+from ._typing import Array
 from .errors import EquilibriumError, StateError
 from .parameters import ArmParameters
 from .presets import load_model_source, load_preset
-
-Array = NDArray[np.float64]
 
 # Complex-step differentiation: f'(x) = Im f(x + i h) / h has no subtractive cancellation, so
 # the derivative is exact to rounding for any h this small.

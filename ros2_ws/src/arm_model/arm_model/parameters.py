@@ -35,6 +35,12 @@ from .errors import ParameterError
 
 
 def _number(value: Any, name: str) -> float:
+    if isinstance(value, str):
+        # PyYAML (YAML 1.1) reads exponents without a dot or sign, like 6.77e10, as strings.
+        try:
+            value = float(value)
+        except ValueError:
+            raise ParameterError(f"{name} must be a number (got {value!r})") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"{name} must be a number (got {value!r})")
     number = float(value)
@@ -288,7 +294,8 @@ class ArmParameters:
             if parts[2] not in ("mass", "length", "com", "inertia"):
                 raise ParameterError(f"{key}: field must be mass, length, com or inertia")
             links = list(self.links)
-            links[index - 1] = replace(links[index - 1], **{parts[2]: float(value)})
+            changes: dict[str, Any] = {parts[2]: float(value)}
+            links[index - 1] = replace(links[index - 1], **changes)
             return replace(self, links=tuple(links))
         raise ParameterError(f"unknown model setting {key!r}: use gravity or "
                              "links.<1-based index>.<mass|length|com|inertia>")

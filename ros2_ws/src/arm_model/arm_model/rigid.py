@@ -22,11 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._typing import Array
 from .parameters import ArmParameters
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -69,7 +67,9 @@ def mass_matrix(c: ChainCoefficients, q: Array) -> Array:
     phi = absolute_angles(q)
     h = c.a * np.cos(phi[..., :, None] - phi[..., None, :])
     # S^T H S without forming S: cumulative sums over rows (from the tip) and columns.
-    return np.flip(np.cumsum(np.flip(np.flip(np.cumsum(np.flip(h, -1), -1), -1), -2), -2), -2)
+    m = np.flip(np.cumsum(np.flip(np.flip(np.cumsum(np.flip(h, -1), -1), -1), -2), -2), -2)
+    # The two summation orders round differently; make M exactly symmetric.
+    return 0.5 * (m + np.swapaxes(m, -1, -2))
 
 
 def coriolis(c: ChainCoefficients, q: Array, dq: Array) -> Array:
