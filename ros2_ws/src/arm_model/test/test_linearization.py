@@ -89,7 +89,10 @@ def test_upright_linearization_matches_printed_matrices() -> None:
 
 
 def test_lqr_gain_is_minus_printed_f() -> None:
-    """Lai 2011 eq. (24): K = R^-1 B^T P with Q = I6, R = I2 equals -F as printed (measured 0.29 %; bound 2 %)."""
+    """Lai 2011 eq. (24): K = R^-1 B^T P (Q = I6, R = I2) equals -F as printed.
+
+    Measured: 0.29 % relative Frobenius error; bound 2 %.
+    """
     model = ArmModel.from_preset("lai2011_table1")
     a, b = model.linearize()
     k, _, poles = control.lqr(a, b, np.eye(6), np.eye(2))
