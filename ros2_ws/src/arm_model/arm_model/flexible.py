@@ -1,0 +1,482 @@
+"""Assumed-modes model of a planar N-link arm with flexible links (Chen 2007 sections 2, 4, 5).
+
+Call forms::
+
+    model = FlexibleArmModel.from_preset("chen2007_table1")   # or FlexibleArmModel(params)
+    model.n, model.n_flexible, model.n_coordinates            # N joints, l modes, N + l
+    model.active_index, model.passive_index, model.flexible_index   # positions in q
+    D = model.mass_matrix(q)          # q: (..., N) or (..., N + l) -> (..., N+l, N+l)
+    blocks = model.partition(q)       # Chen 2007 eq. (1): blocks.aa, .ap, .af, ..., .ff
+    M = blocks.eliminate_passive()    # Chen 2007 eq. (10): (m + l) square, order [a, f]
+    model.stiffness                   # K_f (l, l), diagonal
+    model.natural_frequencies()       # beam frequencies (l,), rad/s; ..._hz() in Hz
+    model.vibration_frequencies(q, locked="none")   # coupled arm frequencies, rad/s
+    other = model.with_passive([2])   # boundary conditions follow the new passive joints
+    params5 = all_flexible(params)    # section 5: every link flexible, one mode each
+
+Generalized coordinates (Chen 2007 eq. (1)): q = [q_r, q_f]. q_r are the N joint angles of
+the rigid model (q1 from the upward vertical, q2..qN relative, as in ``arm_model.rigid``);
+q_f = [delta_{i,1..k_i}] are the modal amplitudes of the flexible links, ordered from the base
+(Chen 2007 section 4.3). Link i's points are r(x) = o_i + x e(theta_i) + w_i(x) n(theta_i),
+with e = (-sin theta, cos theta) along the undeformed reference axis (x = 0 at the joint),
+n = de/dtheta, and w_i = sum_k phi_ik(x) delta_ik (shapes and normalization in
+``arm_model.beam``; default ``"tip"``: delta_ik is the tip deflection of mode k in m).
+
+Reference axis and joint angles. The reference axis of a clamped-free link is its root
+tangent (w(0) = w'(0) = 0); of a pinned-free link, the line about which the pinned modes are
+defined (w(0) = w''(0) = 0). The joint angle q_{i+1} of the link after a flexible link i is
+measured, by default (``joint_reference="tip"``), from the **tip tangent** of link i:
+theta_{i+1} = theta_i + q_{i+1} + sum_k phi_ik'(l_i) delta_ik. That is what an encoder on a
+motor mounted at the tip of link i reads, and it is the choice that makes Chen 2007 eq. (1)
+hold as printed: the joint torque tau_{i+1} acts between the tip of link i and the root of
+link i+1, so its virtual work is tau_{i+1} dq_{i+1} and the modal generalized force F_f is
+zero. (This needs the root of each actuated link to be clamped -- phi'(0) = 0 -- which is
+exactly the paper's rule: pinned-free only where the joint is passive and carries no torque.)
+``joint_reference="axis"`` measures from the undeformed axis of link i instead (then
+tau_{i+1} also loads the modes of link i). The choice changes D_rf and D_ff, never D_rr,
+and only matters when a flexible link is followed by another link (the section-5 arm).
+
+Inertia (Chen 2007 section 4.1, assumption 2): D(q) is evaluated at q_f = 0, so it depends
+only on q_r. With q_f = 0 the point velocity is v(x) = J(x) dq, and
+D = sum_i int rho_i J_i(x)^T J_i(x) dx (flexible links; Euler-Bernoulli, no rotary inertia of
+the cross-section) + m_i J_c^T J_c + J_i J_w^T J_w (rigid links). J_i(x) is linear in the
+basis P(x) = [1, x, phi_i1(x), ..]: v(x) = do_i + n (x dtheta_i + sum_k phi_ik(x) ddelta_ik),
+so the Gauss-Legendre quadrature of J^T J is done once, on int rho P P^T dx
+(``BeamModes.gram``), and the configuration enters through cos(theta_a - theta_b) only. A
+rigid link is the same formula with the basis Gram [[m, m lc], [m lc, J + m lc^2]], hence for
+a uniform beam (m = rho l, lc = l / 2, J = m l^2 / 12) D_rr equals the rigid ArmModel's M.
+
+For a flexible link, the beam data (linear density, length) define its inertia; the link's
+``mass`` must agree with rho * l (within 1 %), and its ``com``/``inertia`` are not used. Gravity
+is not modelled here (Chen 2007's arm moves in a horizontal plane).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal, cast
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .beam import BeamModes, Boundary, Normalization, boundary_for_joint, check_boundary
+from .errors import ParameterError, StateError
+from .parameters import ArmParameters, FlexibleLink, Link
+from .presets import load_model_source, load_preset
+
+Array = NDArray[np.float64]
+JointReference = Literal["tip", "axis"]
+Locked = Literal["all", "active", "none"]
+
+# Relative tolerance between a flexible link's mass and rho * l.
+_MASS_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class Partition:
+    """The blocks of D(q) in Chen 2007 eq. (1); a = active, p = passive, f = flexible.
+
+    Each block has the leading batch shape of q: e.g. ``aa`` is (..., m, m), ``pf`` is
+    (..., N - m, l).
+    """
+
+    aa: Array
+    ap: Array
+    af: Array
+    pa: Array
+    pp: Array
+    pf: Array
+    fa: Array
+    fp: Array
+    ff: Array
+
+    def eliminate_passive(self) -> Array:
+        """Chen 2007 eq. (10): the inertia of eq. (9) in [q_a, q_f] after eliminating ddq_p.
+
+        M_aa = D_aa - D_ap D_pp^-1 D_pa, M_af = D_af - D_ap D_pp^-1 D_pf,
+        M_fa = D_fa - D_fp D_pp^-1 D_pa, M_ff = D_ff - D_fp D_pp^-1 D_pf. The paper prints
+        M_fa with D_pf as the last factor; substituting eq. (8) gives D_pa (the printed form
+        is not even l x m), and this M is the symmetric Schur complement. Shape (..., m+l, m+l).
+        """
+        left = np.concatenate([self.ap, self.fp], axis=-2)          # (..., m+l, p)
+        right = np.concatenate([self.pa, self.pf], axis=-1)         # (..., p, m+l)
+        top = np.concatenate([self.aa, self.af], axis=-1)
+        bottom = np.concatenate([self.fa, self.ff], axis=-1)
+        full = np.concatenate([top, bottom], axis=-2)
+        return np.asarray(full - left @ np.linalg.solve(self.pp, right))
+
+
+class FlexibleArmModel:
+    """Planar N-link arm, some links Euler-Bernoulli beams (module docstring for the API)."""
+
+    def __init__(self, params: ArmParameters, *, normalization: Normalization = "tip",
+                 joint_reference: JointReference = "tip",
+                 boundary_conditions: Mapping[int, str] | None = None,
+                 quadrature_points: int | None = None) -> None:
+        """Build the model; ``boundary_conditions`` ({link: boundary}, 1-based) overrides
+        Chen 2007's rule (pinned-free iff the link's own joint is passive)."""
+        flexible_links = tuple(i + 1 for i, k in enumerate(params.links) if k.flexible is not None)
+        if not flexible_links:
+            raise ParameterError(
+                f"FlexibleArmModel needs at least one flexible link (links[i].flexible with "
+                f"youngs_modulus, area_moment, linear_density); none of the {params.n} links "
+                "has it -- use ArmModel for a rigid arm")
+        if joint_reference not in ("tip", "axis"):
+            raise ParameterError(f"joint_reference must be 'tip' or 'axis' "
+                                 f"(got {joint_reference!r})")
+        overrides = dict(boundary_conditions or {})
+        for link_no, bc in overrides.items():
+            if link_no not in flexible_links:
+                raise ParameterError(f"boundary_conditions: link {link_no!r} is not a flexible "
+                                     f"link (flexible links, 1-based: {list(flexible_links)})")
+            check_boundary(bc, f"boundary_conditions[{link_no}]")
+        self.params = params
+        self.normalization: Normalization = normalization
+        self.joint_reference: JointReference = joint_reference
+        self._overrides = overrides
+        self._quadrature_points = quadrature_points
+        self.n = params.n
+        self.passive_joints: tuple[int, ...] = tuple(sorted(params.passive_joints))
+        self.active_joints: tuple[int, ...] = tuple(
+            j for j in range(1, self.n + 1) if j not in self.passive_joints)
+        self.flexible_links = flexible_links
+
+        self.modes: dict[int, BeamModes] = {}
+        for link_no in flexible_links:
+            link = params.links[link_no - 1]
+            beam = cast(FlexibleLink, link.flexible)
+            where = f"links[{link_no - 1}]"
+            beam_mass = beam.linear_density * link.length
+            if abs(link.mass - beam_mass) > _MASS_TOLERANCE * beam_mass:
+                raise ParameterError(
+                    f"{where}.mass = {link.mass} kg must equal flexible.linear_density * length "
+                    f"= {beam_mass:.6g} kg within {_MASS_TOLERANCE:.0%} (the beam's distributed "
+                    "mass defines the link inertia)")
+            bc = overrides.get(link_no, boundary_for_joint(link_no in self.passive_joints))
+            self.modes[link_no] = BeamModes.from_link(beam, link.length, bc, normalization,
+                                                      quadrature_points)
+        self.boundary: dict[int, Boundary] = {i: b.boundary for i, b in self.modes.items()}
+
+        # Coordinate layout: joints first, then the modes of each flexible link from the base.
+        self.mode_slices: dict[int, slice] = {}
+        start = self.n
+        for link_no in flexible_links:
+            count = self.modes[link_no].count
+            self.mode_slices[link_no] = slice(start, start + count)
+            start += count
+        self.n_coordinates = start
+        self.n_flexible = start - self.n
+        self.active_index = np.array([j - 1 for j in self.active_joints], dtype=int)
+        self.passive_index = np.array([j - 1 for j in self.passive_joints], dtype=int)
+        self.flexible_index = np.arange(self.n, self.n_coordinates)
+        self.coordinate_names: tuple[str, ...] = tuple(
+            [f"q{j}" for j in range(1, self.n + 1)]
+            + [f"delta{i}_{k + 1}" for i in flexible_links for k in range(self.modes[i].count)])
+        self._build_coefficients()
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_preset(cls, name: str, **options: object) -> FlexibleArmModel:
+        return cls(load_preset(name), **options)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, **options: object) -> FlexibleArmModel:
+        return cls(ArmParameters.from_yaml(path), **options)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_source(cls, source: str, **options: object) -> FlexibleArmModel:
+        """A preset name or a YAML path."""
+        return cls(load_model_source(source), **options)  # type: ignore[arg-type]
+
+    def with_passive(self, joints: Iterable[int]) -> FlexibleArmModel:
+        """The same arm with other passive joints; boundary conditions re-derived from them
+        (Chen 2007 section 4.2), so any ``boundary_conditions`` override is dropped."""
+        params = self.params.with_changes(passive_joints=tuple(joints))
+        return FlexibleArmModel(params, normalization=self.normalization,
+                                joint_reference=self.joint_reference,
+                                quadrature_points=self._quadrature_points)
+
+    def __repr__(self) -> str:
+        bcs = ", ".join(f"link {i}: {b}" for i, b in self.boundary.items())
+        return (f"FlexibleArmModel({self.params.name!r}, n={self.n}, "
+                f"passive={list(self.passive_joints)}, modes={self.n_flexible}, {bcs})")
+
+    # -- kinematic coefficients (configuration independent) --------------------------------
+    def _build_coefficients(self) -> None:
+        """Precompute D(q) = sum_ab cos(theta_a - theta_b) coef[a, b] (Chen 2007 eq. (1)).
+
+        Per link i, with rows over the N + l generalized velocities:
+        w_i: d theta_i / d dq; t_i: the joint-to-joint vector rate, do_{i+1} = do_i + n_i t_i dq;
+        R_i = [w_i; E_i1; ..] maps dq to the coefficients of n_i P_1..(x) in v(x); G_i the Gram
+        of the basis. Then v(x) = do_i + n_i (P(x)[1:] . R_i dq) and, since |n| = 1 and
+        n_a . n_b = cos(theta_a - theta_b), int rho |v|^2 dx expands into three kinds of terms:
+        G00 |do_i|^2, 2 (G0: R_i dq)(n_i . do_i), and dq^T R_i^T G:: R_i dq.
+        """
+        n, nq = self.n, self.n_coordinates
+        rows_w = np.zeros((n, nq))
+        rows_t = np.zeros((n, nq))
+        grams: list[Array] = []
+        rows_r: list[Array] = []
+        slope = np.zeros(nq)          # sum of upstream tip slopes in theta (tip convention)
+        for i, link in enumerate(self.params.links):
+            rows_w[i, : i + 1] = 1.0
+            rows_w[i] += slope
+            link_no = i + 1
+            if link_no in self.modes:
+                modes = self.modes[link_no]
+                sl = self.mode_slices[link_no]
+                unit = np.zeros((modes.count, nq))
+                unit[np.arange(modes.count), np.arange(sl.start, sl.stop)] = 1.0
+                tip = modes.shape(np.array(link.length))
+                rows_t[i] = link.length * rows_w[i] + tip @ unit
+                if self.joint_reference == "tip":
+                    slope = slope + modes.shape(np.array(link.length), 1) @ unit
+                grams.append(modes.gram())
+                rows_r.append(np.vstack([rows_w[i], unit]))
+            else:
+                m, lc, inertia = link.mass, link.com, link.inertia
+                grams.append(np.array([[m, m * lc], [m * lc, inertia + m * lc * lc]]))
+                rows_t[i] = link.length * rows_w[i]
+                rows_r.append(rows_w[i][None, :])
+        coef = np.zeros((n, n, nq, nq))
+        # Mass of everything beyond link a, b: coefficient of t_a (x) t_b in sum_j G00_j |do_j|^2.
+        g00 = np.array([g[0, 0] for g in grams])
+        beyond = np.concatenate([np.cumsum(g00[::-1])[::-1][1:], [0.0]])
+        for a in range(n):
+            for b in range(n):
+                coef[a, b] += beyond[max(a, b)] * np.outer(rows_t[a], rows_t[b])
+        for j in range(n):
+            g_row = grams[j][0, 1:] @ rows_r[j]
+            for i in range(j):
+                coef[i, j] += np.outer(rows_t[i], g_row)
+                coef[j, i] += np.outer(g_row, rows_t[i])
+            coef[j, j] += rows_r[j].T @ grams[j][1:, 1:] @ rows_r[j]
+        self._coef = coef
+        self._rows_w = rows_w
+        self._rows_t = rows_t
+        self._grams = grams
+        self._rows_r = rows_r
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _rigid_angles(self, q: ArrayLike, name: str = "q") -> Array:
+        array = np.asarray(q, dtype=float)
+        if array.ndim == 0 or array.shape[-1] not in (self.n, self.n_coordinates):
+            raise StateError(f"{name} must have shape (..., {self.n}) (joint angles) or "
+                             f"(..., {self.n_coordinates}) (joint angles and modal amplitudes) "
+                             f"(got {array.shape})")
+        if not np.all(np.isfinite(array)):
+            raise StateError(f"{name} must be finite")
+        return array[..., : self.n]
+
+    def _full(self, value: ArrayLike, name: str) -> Array:
+        array = np.asarray(value, dtype=float)
+        if array.ndim == 0 or array.shape[-1] != self.n_coordinates:
+            raise StateError(f"{name} must have shape (..., {self.n_coordinates}) "
+                             f"({self.n} joint angles + {self.n_flexible} modal amplitudes) "
+                             f"(got {array.shape})")
+        if not np.all(np.isfinite(array)):
+            raise StateError(f"{name} must be finite")
+        return array
+
+    # -- inertia and stiffness -------------------------------------------------------------
+    def mass_matrix(self, q: ArrayLike) -> Array:
+        """D(q_r) of Chen 2007 eq. (1) at q_f = 0 (assumption 2), shape (..., N+l, N+l).
+
+        ``q`` may be the joint angles (..., N) or the full coordinates (..., N+l); the modal
+        amplitudes are ignored (assumption 2 of Chen 2007 section 4.1).
+        """
+        theta = np.cumsum(self._rigid_angles(q), axis=-1)   # q_f = 0: joint angles add up
+        cos = np.cos(theta[..., :, None] - theta[..., None, :])
+        d = np.einsum("...ab,abpq->...pq", cos, self._coef)
+        return np.asarray(0.5 * (d + np.swapaxes(d, -1, -2)))
+
+    def partition(self, q: ArrayLike) -> Partition:
+        """The nine blocks of D(q) in Chen 2007 eq. (1) (active, passive, flexible)."""
+        d = self.mass_matrix(q)
+        idx = {"a": self.active_index, "p": self.passive_index, "f": self.flexible_index}
+        blocks = {r + c: d[..., idx[r][:, None], idx[c][None, :]] for r in "apf" for c in "apf"}
+        return Partition(**blocks)
+
+    @property
+    def stiffness(self) -> Array:
+        """K_f (l, l) = diag(EI int phi_k''^2 dx), Chen 2007 eq. (1); in the normalization's units
+        (N/m per tip metre for ``"tip"``)."""
+        blocks = [self.modes[i].stiffness() for i in self.flexible_links]
+        out = np.zeros((self.n_flexible, self.n_flexible))
+        start = 0
+        for block in blocks:
+            size = block.shape[0]
+            out[start: start + size, start: start + size] = block
+            start += size
+        return out
+
+    def stiffness_matrix(self) -> Array:
+        """The (N+l, N+l) stiffness of Chen 2007 eq. (1): zero except the K_f block."""
+        out = np.zeros((self.n_coordinates, self.n_coordinates))
+        out[self.n:, self.n:] = self.stiffness
+        return out
+
+    # -- frequencies -----------------------------------------------------------------------
+    def natural_frequencies(self) -> Array:
+        """(l,) natural frequencies (rad/s) of each flexible link alone under its boundary
+        conditions, omega_k = (b_k l)^2 sqrt(EI / (rho l^4)), in the order of q_f."""
+        return np.concatenate([self.modes[i].natural_frequencies for i in self.flexible_links])
+
+    def natural_frequencies_hz(self) -> Array:
+        return self.natural_frequencies() / (2.0 * math.pi)
+
+    def vibration_frequencies(self, q: ArrayLike, locked: Locked = "none") -> Array:
+        """Elastic frequencies (rad/s, ascending, (..., l)) of the linearized arm at q_r.
+
+        Solutions of K_f x = omega^2 M_eff x with the rigid joints ``locked``:
+        ``"all"``: M_eff = D_ff; ``"active"``: passive joints free, M_eff = M_ff of Chen 2007
+        eq. (10); ``"none"``: all joints torque-free, M_eff^-1 = (D^-1)_ff, i.e. the
+        eigenvalues of (M^-1)_ff K_f in Chen 2007 eqs. (13) and (19).
+        """
+        part = self.partition(q)
+        if locked == "all":
+            inverse = np.linalg.inv(part.ff)
+        elif locked == "active":
+            reduced = part.eliminate_passive()
+            m = len(self.active_joints)
+            inverse = np.linalg.inv(reduced[..., m:, m:])
+        elif locked == "none":
+            inverse = np.linalg.inv(self.mass_matrix(q))[..., self.n:, self.n:]
+        else:
+            raise ParameterError(f"locked must be 'all', 'active' or 'none' (got {locked!r})")
+        # K^1/2 M^-1 K^1/2 is symmetric and similar to M^-1 K (K is diagonal and > 0).
+        root = np.sqrt(np.diag(self.stiffness))
+        sym = root[:, None] * inverse * root[None, :]
+        return np.asarray(np.sqrt(np.linalg.eigvalsh(0.5 * (sym + np.swapaxes(sym, -1, -2)))))
+
+    # -- energies --------------------------------------------------------------------------
+    def kinetic_energy(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """T = 1/2 dq^T D(q_r) dq (Chen 2007 eq. (1) inertia), dq of shape (..., N+l)."""
+        v = self._full(dq, "dq")
+        return np.asarray(0.5 * np.einsum("...p,...pq,...q->...", v, self.mass_matrix(q), v))
+
+    def elastic_energy(self, q: ArrayLike) -> Array:
+        """V = 1/2 q_f^T K_f q_f (Chen 2007 eq. (1) stiffness), q of shape (..., N+l)."""
+        qf = self._full(q, "q")[..., self.n:]
+        return np.asarray(0.5 * np.einsum("...p,pq,...q->...", qf, self.stiffness, qf))
+
+    # -- kinematics ------------------------------------------------------------------------
+    def _frames(self, q: Array) -> tuple[Array, Array]:
+        """Root positions o_i (..., N, 2) and reference-axis angles theta_i (..., N), with the
+        deflections of q (small-deflection kinematics of the module docstring)."""
+        qr, qf = q[..., : self.n], q[..., self.n:]
+        origin = np.zeros((*q.shape[:-1], 2))
+        theta = np.zeros(q.shape[:-1])
+        origins, thetas = [], []
+        for i, link in enumerate(self.params.links):
+            theta = theta + qr[..., i]
+            if i > 0 and self.joint_reference == "tip" and i in self.modes:
+                modes = self.modes[i]
+                theta = theta + qf[..., self.mode_slices[i].start - self.n:
+                                   self.mode_slices[i].stop - self.n] @ modes.shape(
+                                       np.array(modes.length), 1)
+            origins.append(origin)
+            thetas.append(theta)
+            e = np.stack([-np.sin(theta), np.cos(theta)], axis=-1)
+            n_vec = np.stack([-np.cos(theta), -np.sin(theta)], axis=-1)
+            tip = link.length * e
+            if i + 1 in self.modes:
+                sl = self.mode_slices[i + 1]
+                w = qf[..., sl.start - self.n: sl.stop - self.n] @ self.modes[i + 1].shape(
+                    np.array(link.length))
+                tip = tip + w[..., None] * n_vec
+            origin = origin + tip
+        return np.stack(origins, axis=-2), np.stack(thetas, axis=-1)
+
+    def point_position(self, q: ArrayLike, link: int, x: ArrayLike) -> Array:
+        """Position (..., len(x), 2) of the points at distance x along link ``link`` (1-based),
+        deflected by q_f; x = 0 is the link's joint. Base at the origin."""
+        full = self._full(q, "q")
+        if isinstance(link, bool) or not isinstance(link, int) or not 1 <= link <= self.n:
+            raise ParameterError(f"link must be an integer in [1, {self.n}] (got {link!r})")
+        length = self.params.links[link - 1].length
+        xs = np.atleast_1d(np.asarray(x, dtype=float))
+        if not np.all(np.isfinite(xs)) or np.any(xs < 0) or np.any(xs > length):
+            raise StateError(f"x must lie in [0, {length}] m (the length of link {link})")
+        origins, thetas = self._frames(full)
+        o, th = origins[..., link - 1, :], thetas[..., link - 1]
+        e = np.stack([-np.sin(th), np.cos(th)], axis=-1)
+        n_vec = np.stack([-np.cos(th), -np.sin(th)], axis=-1)
+        w = np.zeros((*full.shape[:-1], len(xs)))
+        if link in self.modes:
+            sl = self.mode_slices[link]
+            w = full[..., sl][..., None, :] @ self.modes[link].shape(xs).T
+            w = w[..., 0, :]
+        return np.asarray(o[..., None, :] + xs[:, None] * e[..., None, :]
+                          + w[..., :, None] * n_vec[..., None, :])
+
+    def rigid_equivalent(self) -> ArmParameters:
+        """The rigid arm with every flexible link replaced by its undeformed uniform beam
+        (m = rho l, lc = l / 2, J = m l^2 / 12): its ArmModel mass matrix is D_rr."""
+        links = []
+        for link in self.params.links:
+            if link.flexible is None:
+                links.append(link)
+                continue
+            m = link.flexible.linear_density * link.length
+            links.append(Link(m, link.length, 0.5 * link.length, m * link.length**2 / 12.0))
+        return self.params.with_changes(links=tuple(links), name=f"{self.params.name}_rigid")
+
+
+# -- Chen 2007 section 5: every link flexible -------------------------------------------------
+def all_flexible(params: ArmParameters,
+                 beams: FlexibleLink | Sequence[FlexibleLink | None] | None = None,
+                 *, modes: int = 1) -> ArmParameters:
+    """Chen 2007 section 5, eq. (23): the same arm with every link an assumed-modes beam.
+
+    ``beams`` gives the beam data (one FlexibleLink for all links, or one per link, None =
+    keep/derive). A link without given data keeps its own ``flexible`` data; a rigid link
+    without any takes E and I of the first flexible link of ``params`` and the linear density
+    m / l of its own mass -- an assumption (the paper's section 5 is symbolic) that keeps the
+    link masses. Every link becomes a uniform beam: mass = rho l, com = l / 2,
+    inertia = m l^2 / 12, with ``modes`` modes (1 in the paper).
+    """
+    n = params.n
+    if beams is None or isinstance(beams, FlexibleLink):
+        given: list[FlexibleLink | None] = [beams] * n
+    else:
+        given = list(beams)
+        if len(given) != n:
+            raise ParameterError(f"beams must have {n} entries, one per link (got {len(given)})")
+    template = next((k.flexible for k in params.links if k.flexible is not None), None)
+    links = []
+    for i, link in enumerate(params.links):
+        beam = given[i] if given[i] is not None else link.flexible
+        if beam is None:
+            if template is None:
+                raise ParameterError(
+                    f"links[{i}] has no beam data and no link of {params.name!r} is flexible: "
+                    "pass beams= (a FlexibleLink, or one per link)")
+            beam = replace(template, linear_density=link.mass / link.length,
+                           width=None, thickness=None)
+        if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 10:
+            raise ParameterError(f"modes must be an integer in [1, 10] (got {modes!r})")
+        beam = replace(beam, modes=modes)
+        m = beam.linear_density * link.length
+        links.append(Link(m, link.length, 0.5 * link.length, m * link.length**2 / 12.0, beam))
+    return params.with_changes(links=tuple(links), name=f"{params.name}_all_flexible")
+
+
+def uniform_flexible_arm(n: int, *, length: float, linear_density: float,
+                         youngs_modulus: float, area_moment: float,
+                         passive_joints: Sequence[int], modes: int = 1,
+                         gravity: float = 0.0) -> ArmParameters:
+    """An N-link arm of identical uniform beams (Chen 2007 section 5 test case)."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise ParameterError(f"n must be an integer >= 2 (got {n!r})")
+    beam = FlexibleLink.from_mapping({"youngs_modulus": youngs_modulus, "area_moment": area_moment,
+                                      "linear_density": linear_density, "modes": modes},
+                                     "beam")
+    m = beam.linear_density * length
+    link = Link(m, length, 0.5 * length, m * length**2 / 12.0, beam)
+    link.validate("links[*]")
+    return ArmParameters(links=(link,) * n, passive_joints=tuple(passive_joints),
+                         gravity=gravity, name=f"uniform_flexible_{n}")

@@ -1,0 +1,384 @@
+"""Assumed-modes flexible arm (Chen 2007): inertia, stiffness, frequencies, partition, errors."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from arm_model import ArmModel, ArmParameters, FlexibleLink, Link, load_preset
+from arm_model.errors import ParameterError, StateError
+from arm_model.flexible import FlexibleArmModel, all_flexible, uniform_flexible_arm
+from numpy.typing import NDArray
+from scipy.integrate import simpson
+
+Array = NDArray[np.float64]
+RNG = np.random.default_rng(20070391)
+
+# Textbook roots b_k l, the independent reference (Blevins table 8-1).
+CLAMPED_FREE = [1.875104068711961, 4.694091132974175]
+PINNED_FREE = [3.926602312047919, 7.068582745628732]
+# Chen 2007 Table 1, link 3.
+YOUNG, AREA, LENGTH, RHO = 0.677e5 * 1e6, 6.1728e-12, 0.5, 0.2
+
+
+def chen(modes: int = 1, passive: tuple[int, ...] = (3,)) -> ArmParameters:
+    params = load_preset("chen2007_table1")
+    links = list(params.links)
+    beam = links[2].flexible
+    assert beam is not None
+    links[2] = replace(links[2], flexible=replace(beam, modes=modes))
+    return params.with_changes(links=tuple(links), passive_joints=passive)
+
+
+# -- an independent brute-force kinetic energy -------------------------------------------------
+def textbook_shape(bc: str, z: float, length: float) -> Callable[[Array, int], Array]:
+    """Textbook mode shape (unit tip deflection) and its first derivative, written as printed."""
+    if bc == "clamped-free":
+        s = (math.cosh(z) + math.cos(z)) / (math.sinh(z) + math.sin(z))
+
+        def raw(x: Array, d: int) -> Array:
+            u = z * x / length
+            if d == 0:
+                return np.cosh(u) - np.cos(u) - s * (np.sinh(u) - np.sin(u))
+            return (z / length) * (np.sinh(u) + np.sin(u) - s * (np.cosh(u) - np.cos(u)))
+    else:
+        g = math.sin(z) / math.sinh(z)
+
+        def raw(x: Array, d: int) -> Array:
+            u = z * x / length
+            if d == 0:
+                return np.sin(u) + g * np.sinh(u)
+            return (z / length) * (np.cos(u) + g * np.cosh(u))
+    tip = float(raw(np.array(length), 0))
+    return lambda x, d: raw(x, d) / tip
+
+
+def brute_force_kinetic_energy(params: ArmParameters, boundaries: dict[int, str],
+                               q: Array, dq: Array, reference: str = "tip") -> float:
+    """1/2 sum int rho |v|^2 dx (beams) + 1/2 (m |v_c|^2 + J w^2) (rigid links), with the
+    velocity of every sampled point from complex-step differentiation of its position."""
+    shapes: dict[int, list[Callable[[Array, int], Array]]] = {}
+    for i, link in enumerate(params.links):
+        if link.flexible is not None:
+            roots = CLAMPED_FREE if boundaries[i + 1] == "clamped-free" else PINNED_FREE
+            shapes[i] = [textbook_shape(boundaries[i + 1], z, link.length)
+                         for z in roots[: link.flexible.modes]]
+    n = params.n
+    h = 1e-20
+    qc = q.astype(complex) + 1j * h * dq
+    origin = np.zeros(2, dtype=complex)
+    theta: complex = 0.0
+    offset = n
+    energy = 0.0
+    previous_slope: complex = 0.0
+    for i, link in enumerate(params.links):
+        theta = theta + qc[i] + (previous_slope if reference == "tip" else 0.0)
+        e = np.array([-np.sin(theta), np.cos(theta)])
+        normal = np.array([-np.cos(theta), -np.sin(theta)])
+        if i in shapes:
+            x = np.linspace(0.0, link.length, 2001)
+            amplitudes = qc[offset: offset + len(shapes[i])]
+            w = sum(a * f(x, 0) for a, f in zip(amplitudes, shapes[i], strict=True))
+            points = origin[:, None] + x * e[:, None] + w * normal[:, None]
+            speed2 = np.sum((points.imag / h) ** 2, axis=0)
+            energy += 0.5 * link.flexible.linear_density * simpson(speed2, x=x)
+            tip_w = sum(a * f(np.array(link.length), 0)
+                        for a, f in zip(amplitudes, shapes[i], strict=True))
+            previous_slope = sum(a * f(np.array(link.length), 1)
+                                 for a, f in zip(amplitudes, shapes[i], strict=True))
+            offset += len(shapes[i])
+            origin = origin + link.length * e + tip_w * normal
+        else:
+            centre = origin + link.com * e
+            omega = theta.imag / h
+            energy += 0.5 * (link.mass * np.sum((centre.imag / h) ** 2) + link.inertia * omega**2)
+            previous_slope = 0.0
+            origin = origin + link.length * e
+    return float(energy)
+
+
+# -- frequencies and boundary conditions --------------------------------------------------------
+def test_chen_table1_boundary_follows_passive_joint_and_frequencies() -> None:
+    scale = math.sqrt(YOUNG * AREA / (RHO * LENGTH**4))
+    model = FlexibleArmModel.from_preset("chen2007_table1")
+    assert model.boundary == {3: "pinned-free"}          # joint 3 passive
+    np.testing.assert_allclose(model.natural_frequencies(), [PINNED_FREE[0] ** 2 * scale],
+                               rtol=1e-12)
+    assert model.natural_frequencies()[0] == pytest.approx(89.149, abs=1e-3)
+    assert model.natural_frequencies_hz()[0] == pytest.approx(14.188, abs=1e-3)
+    for passive in ([2], [1]):
+        other = model.with_passive(passive)
+        assert other.boundary == {3: "clamped-free"}      # joint 3 active
+        np.testing.assert_allclose(other.natural_frequencies(), [CLAMPED_FREE[0] ** 2 * scale],
+                                   rtol=1e-12)
+        assert other.natural_frequencies()[0] == pytest.approx(20.330, abs=1e-3)
+        assert other.natural_frequencies_hz()[0] == pytest.approx(3.2356, abs=1e-4)
+    two = FlexibleArmModel(chen(modes=2))
+    np.testing.assert_allclose(two.natural_frequencies(), np.array(PINNED_FREE) ** 2 * scale,
+                               rtol=1e-12)
+
+
+def test_locked_frequencies_recover_the_exact_beam_frequencies() -> None:
+    q = RNG.uniform(-math.pi, math.pi, (6, 3))
+    # Joint 3 active, all joints locked: link 3 is a cantilever and its mode is exact.
+    cantilever = FlexibleArmModel(chen(modes=2, passive=(2,)))
+    np.testing.assert_allclose(cantilever.vibration_frequencies(q, locked="all"),
+                               np.broadcast_to(cantilever.natural_frequencies(), (6, 2)),
+                               rtol=1e-9)
+    # Joint 3 passive, joints 1 and 2 locked: link 3 swings on a fixed pin.
+    pinned = FlexibleArmModel(chen(modes=2, passive=(3,)))
+    np.testing.assert_allclose(pinned.vibration_frequencies(q, locked="active"),
+                               np.broadcast_to(pinned.natural_frequencies(), (6, 2)), rtol=1e-9)
+    # Releasing constraints lowers the effective modal mass, so frequencies only rise.
+    for model in (cantilever, pinned):
+        locked = model.vibration_frequencies(q, locked="all")
+        partial = model.vibration_frequencies(q, locked="active")
+        free = model.vibration_frequencies(q, locked="none")
+        assert np.all(partial >= locked * (1 - 1e-12))
+        assert np.all(free >= partial * (1 - 1e-12))
+        assert np.all(free[:, 0] > locked[:, 0] * 1.001)
+
+
+def test_stiffness_is_omega_squared_times_modal_mass() -> None:
+    model = FlexibleArmModel(chen(modes=2, passive=(2,)))
+    k = model.stiffness
+    assert k.shape == (2, 2)
+    np.testing.assert_allclose(k, np.diag(np.diag(k)), atol=0)
+    d_ff = model.partition(np.zeros(3)).ff
+    np.testing.assert_allclose(np.diag(k), model.natural_frequencies() ** 2 * np.diag(d_ff),
+                               rtol=1e-9)
+    # Tip normalization: cantilever modal mass m / 4 for every mode.
+    np.testing.assert_allclose(np.diag(d_ff), 0.1 / 4, rtol=1e-10)
+    full = model.stiffness_matrix()
+    assert full.shape == (5, 5)
+    np.testing.assert_allclose(full[3:, 3:], k)
+    assert np.all(full[:3] == 0) and np.all(full[:, :3] == 0)
+
+
+def test_elastic_energy_is_the_beam_strain_energy() -> None:
+    model = FlexibleArmModel(chen(modes=2, passive=(2,)))
+    beam = model.modes[3]
+    qf = np.array([0.01, -0.002])
+    x = np.linspace(0.0, LENGTH, 20001)
+    curvature = beam.shape(x, 2) @ qf
+    strain = 0.5 * YOUNG * AREA * simpson(curvature**2, x=x)
+    q = np.concatenate([RNG.normal(size=3), qf])
+    assert float(model.elastic_energy(q)) == pytest.approx(strain, rel=1e-8)
+
+
+# -- the inertia matrix --------------------------------------------------------------------------
+@pytest.mark.parametrize("reference", ["tip", "axis"])
+def test_mass_matrix_symmetric_positive_definite(reference: str) -> None:
+    arms = [FlexibleArmModel(chen(modes=2), joint_reference=reference),
+            FlexibleArmModel(all_flexible(chen(), modes=2), joint_reference=reference),
+            FlexibleArmModel(uniform_flexible_arm(5, length=0.4, linear_density=0.3,
+                                                  youngs_modulus=7e10, area_moment=1e-11,
+                                                  passive_joints=[3]),
+                             joint_reference=reference)]
+    for model in arms:
+        q = RNG.uniform(-4, 4, (500, model.n))
+        d = model.mass_matrix(q)
+        assert d.shape == (500, model.n_coordinates, model.n_coordinates)
+        np.testing.assert_array_equal(d, np.swapaxes(d, -1, -2))
+        assert np.linalg.eigvalsh(d).min() > 0
+
+
+def test_batch_axes_and_full_coordinates_are_accepted() -> None:
+    model = FlexibleArmModel(all_flexible(chen()))
+    q = RNG.uniform(-3, 3, (4, 5, 3))
+    d = model.mass_matrix(q)
+    assert d.shape == (4, 5, 6, 6)
+    np.testing.assert_allclose(d[2, 3], model.mass_matrix(q[2, 3]), rtol=0, atol=1e-15)
+    full = np.concatenate([q, RNG.normal(size=(4, 5, 3))], axis=-1)
+    np.testing.assert_array_equal(model.mass_matrix(full), d)   # q_f ignored (assumption 2)
+
+
+def test_rigid_block_equals_the_rigid_arm_model() -> None:
+    # The Chen preset's rigid data for link 3 are the beam's (0.1 kg, l/2, m l^2 / 12).
+    q = RNG.uniform(-4, 4, (300, 3))
+    flexible = FlexibleArmModel(chen(modes=3))
+    rigid = ArmModel.from_preset("chen2007_table1")
+    np.testing.assert_allclose(flexible.mass_matrix(q)[:, :3, :3], rigid.mass_matrix(q),
+                               rtol=1e-13, atol=1e-15)
+    for reference in ("tip", "axis"):
+        lai = load_preset("lai2011_table1")
+        beams = [FlexibleLink(7e10, 1e-10, k.mass / k.length) for k in lai.links]
+        section5 = FlexibleArmModel(all_flexible(lai, beams),
+                                    joint_reference=reference)
+        uniform = ArmModel(section5.rigid_equivalent())
+        np.testing.assert_allclose(section5.mass_matrix(q)[:, :3, :3], uniform.mass_matrix(q),
+                                   rtol=1e-13, atol=1e-15)
+        # The uniform-link data written out independently (m = rho l, lc = l/2, J = m l^2/12).
+        for link, beam_link in zip(uniform.params.links, section5.params.links, strict=True):
+            assert beam_link.flexible is not None
+            m = beam_link.flexible.linear_density * beam_link.length
+            assert (link.mass, link.com) == pytest.approx((m, beam_link.length / 2))
+            assert link.inertia == pytest.approx(m * beam_link.length**2 / 12)
+
+
+@pytest.mark.parametrize("case", ["chen_pinned", "chen_clamped", "all_tip", "all_axis",
+                                  "mixed_tip"])
+def test_kinetic_energy_equals_brute_force_integral(case: str) -> None:
+    if case == "chen_pinned":
+        params, reference = chen(modes=2, passive=(3,)), "tip"
+    elif case == "chen_clamped":
+        params, reference = chen(modes=2, passive=(2,)), "tip"
+    elif case == "all_tip":
+        params, reference = all_flexible(chen(), modes=2), "tip"
+    elif case == "all_axis":
+        params, reference = all_flexible(chen(passive=(2,)), modes=2), "axis"
+    else:
+        # Flexible link 2 followed by a rigid link 3: the tip convention tilts link 3.
+        lai = load_preset("lai2011_table1")
+        beam = FlexibleLink(youngs_modulus=7e10, area_moment=2e-10,
+                            linear_density=lai.links[1].mass / lai.links[1].length, modes=2)
+        links = list(lai.links)
+        links[1] = replace(links[1], flexible=beam)
+        params, reference = lai.with_changes(links=tuple(links), passive_joints=(3,)), "tip"
+    model = FlexibleArmModel(params, joint_reference=reference)
+    for _ in range(4):
+        q = np.concatenate([RNG.uniform(-math.pi, math.pi, model.n), np.zeros(model.n_flexible)])
+        dq = RNG.normal(size=model.n_coordinates) * np.r_[np.ones(model.n),
+                                                          0.05 * np.ones(model.n_flexible)]
+        expected = brute_force_kinetic_energy(params, model.boundary, q, dq, reference)
+        assert float(model.kinetic_energy(q, dq)) == pytest.approx(expected, rel=1e-9)
+
+
+def test_joint_reference_changes_only_the_elastic_coupling() -> None:
+    params = all_flexible(chen(), modes=1)
+    tip = FlexibleArmModel(params, joint_reference="tip")
+    axis = FlexibleArmModel(params, joint_reference="axis")
+    q = RNG.uniform(-3, 3, (50, 3))
+    dt, da = tip.mass_matrix(q), axis.mass_matrix(q)
+    np.testing.assert_allclose(dt[:, :3, :3], da[:, :3, :3], rtol=1e-13, atol=1e-15)
+    assert np.max(np.abs(dt[:, :3, 3:] - da[:, :3, 3:])) > 1e-3
+    # The last link's mode tilts nothing downstream: its coupling to the joints is the same.
+    np.testing.assert_allclose(dt[:, :3, -1], da[:, :3, -1], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(dt[:, -1, -1], da[:, -1, -1], rtol=1e-12)
+
+
+def test_point_position_tip_deflection_and_rigid_pose() -> None:
+    model = FlexibleArmModel(all_flexible(chen()))
+    q = np.array([0.3, -0.7, 1.1, 0.0, 0.0, 0.0])
+    # Undeformed: straight links with absolute angles cumsum(q), e = (-sin, cos).
+    phi = np.cumsum(q[:3])
+    tip = np.sum(0.5 * np.stack([-np.sin(phi), np.cos(phi)], axis=-1), axis=0)
+    np.testing.assert_allclose(model.point_position(q, 3, 0.5)[0], tip, atol=1e-15)
+    # A 1 cm modal amplitude of the last link moves its tip by 1 cm (tip normalization).
+    bent = q.copy()
+    bent[5] = 0.01
+    shift = model.point_position(bent, 3, 0.5)[0] - tip
+    assert np.linalg.norm(shift) == pytest.approx(0.01, rel=1e-12)
+    assert abs(np.dot(shift, [-np.sin(phi[2]), np.cos(phi[2])])) < 1e-15   # normal to link 3
+
+
+# -- partition (Chen 2007 eq. (1)) and elimination (eq. (10)) -----------------------------------
+def test_partition_blocks_and_pinned_decoupling() -> None:
+    model = FlexibleArmModel(chen(modes=2, passive=(3,)))
+    q = RNG.uniform(-3, 3, (20, 3))
+    part = model.partition(q)
+    d = model.mass_matrix(q)
+    assert part.aa.shape == (20, 2, 2) and part.pf.shape == (20, 1, 2)
+    assert part.fa.shape == (20, 2, 2) and part.ff.shape == (20, 2, 2)
+    np.testing.assert_array_equal(part.ap, d[:, :2, 2:3])
+    np.testing.assert_array_equal(part.af, d[:, :2, 3:])
+    np.testing.assert_array_equal(part.pf, np.swapaxes(part.fp, -1, -2))
+    # Pinned-free modes are orthogonal to the rotation about the pin: D_pf = 0.
+    np.testing.assert_allclose(part.pf, 0.0, atol=1e-15)
+    np.testing.assert_array_equal(model.active_index, [0, 1])
+    np.testing.assert_array_equal(model.passive_index, [2])
+    np.testing.assert_array_equal(model.flexible_index, [3, 4])
+    assert model.coordinate_names == ("q1", "q2", "q3", "delta3_1", "delta3_2")
+    clamped = model.with_passive([2])
+    assert np.max(np.abs(clamped.partition(q).fa)) > 1e-3
+
+
+def test_eliminate_passive_is_the_inverse_restricted_to_active_and_flexible() -> None:
+    for passive in ((3,), (2,), (1, 2)):
+        model = FlexibleArmModel(all_flexible(chen(passive=passive), modes=1))
+        q = RNG.uniform(-3, 3, (30, 3))
+        reduced = model.partition(q).eliminate_passive()
+        keep = np.concatenate([model.active_index, model.flexible_index])
+        inverse = np.linalg.inv(model.mass_matrix(q))[:, keep[:, None], keep[None, :]]
+        np.testing.assert_allclose(np.linalg.inv(reduced), inverse, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(reduced, np.swapaxes(reduced, -1, -2), atol=1e-14)
+
+
+def test_section5_all_flexible_arm() -> None:
+    params = all_flexible(chen())
+    model = FlexibleArmModel(params)
+    assert model.n_flexible == 3 and model.n_coordinates == 6
+    assert model.boundary == {1: "clamped-free", 2: "clamped-free", 3: "pinned-free"}
+    # Link masses kept: rho = m / l with link 3's E I.
+    assert [k.mass for k in params.links] == pytest.approx([1.0, 1.0, 0.1])
+    ei = YOUNG * AREA
+    for link in params.links:
+        assert link.flexible is not None
+        assert link.flexible.flexural_rigidity == pytest.approx(ei)
+    # One passive joint anywhere; section 5's eq. (26) input matrix has N - 1 columns.
+    for j in (1, 2, 3):
+        other = model.with_passive([j])
+        assert len(other.active_joints) == 2
+        assert sum(b == "pinned-free" for b in other.boundary.values()) == 1
+        assert other.boundary[j] == "pinned-free"
+    four = FlexibleArmModel(uniform_flexible_arm(4, length=0.5, linear_density=RHO,
+                                                 youngs_modulus=YOUNG, area_moment=AREA,
+                                                 passive_joints=[2]))
+    np.testing.assert_allclose(four.natural_frequencies()[[0, 2, 3]],
+                               CLAMPED_FREE[0] ** 2 * math.sqrt(YOUNG * AREA / (RHO * LENGTH**4)),
+                               rtol=1e-12)
+
+
+# -- validation ----------------------------------------------------------------------------------
+def test_validation_errors() -> None:
+    with pytest.raises(ParameterError, match="at least one flexible link"):
+        FlexibleArmModel(load_preset("lai2011_table1"))
+    model = FlexibleArmModel(chen())
+    with pytest.raises(StateError, match=r"q must have shape \(\.\.\., 3\)"):
+        model.mass_matrix(np.zeros(5))
+    with pytest.raises(StateError, match="q must be finite"):
+        model.partition([0.0, np.nan, 0.0])
+    with pytest.raises(StateError, match=r"dq must have shape \(\.\.\., 4\)"):
+        model.kinetic_energy(np.zeros(3), np.zeros(3))
+    with pytest.raises(ParameterError, match="locked"):
+        model.vibration_frequencies(np.zeros(3), locked="some")
+    with pytest.raises(ParameterError, match="joint_reference"):
+        FlexibleArmModel(chen(), joint_reference="chord")
+    with pytest.raises(ParameterError, match="normalization"):
+        FlexibleArmModel(chen(), normalization="unit")
+    with pytest.raises(ParameterError, match="link 1 is not a flexible link"):
+        FlexibleArmModel(chen(), boundary_conditions={1: "pinned-free"})
+    with pytest.raises(ParameterError, match=r"boundary_conditions\[3\]"):
+        FlexibleArmModel(chen(), boundary_conditions={3: "free-free"})
+    with pytest.raises(ParameterError, match="passive_joints"):
+        model.with_passive([4])
+    with pytest.raises(ParameterError, match="at least one joint must be active"):
+        model.with_passive([1, 2, 3])
+    heavy = chen().links[2]
+    links = (*chen().links[:2], replace(heavy, mass=0.2))
+    with pytest.raises(ParameterError, match=r"links\[2\]\.mass"):
+        FlexibleArmModel(chen().with_changes(links=links))
+    with pytest.raises(ParameterError, match=r"links\[0\] has no beam data"):
+        all_flexible(load_preset("lai2011_table1"))
+    with pytest.raises(ParameterError, match="beams must have 3 entries"):
+        all_flexible(chen(), [None])
+    with pytest.raises(ParameterError, match="modes"):
+        all_flexible(chen(), modes=0)
+    with pytest.raises(ParameterError, match="n must be an integer >= 2"):
+        uniform_flexible_arm(1, length=0.5, linear_density=0.2, youngs_modulus=YOUNG,
+                             area_moment=AREA, passive_joints=[1])
+    with pytest.raises(ParameterError, match="youngs_modulus"):
+        uniform_flexible_arm(3, length=0.5, linear_density=0.2, youngs_modulus=-1.0,
+                             area_moment=AREA, passive_joints=[1])
+    with pytest.raises(ParameterError, match="link must be an integer"):
+        model.point_position(np.zeros(4), 4, 0.1)
+    with pytest.raises(StateError, match="x must lie"):
+        model.point_position(np.zeros(4), 3, 0.7)
+    # A flexible link is fine wherever it sits, rigid ones keep their own data.
+    rigid_tail = ArmParameters(
+        links=(Link(0.1, 0.5, 0.25, 0.1 * 0.25 / 12, FlexibleLink(YOUNG, AREA, RHO)),
+               Link(1.0, 0.5, 0.2, 0.03)), passive_joints=(2,), gravity=0.0)
+    assert FlexibleArmModel(rigid_tail).boundary == {1: "clamped-free"}
