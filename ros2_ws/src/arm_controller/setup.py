@@ -20,7 +20,13 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [],
-        "armctl.verbs": [],
-        "armctl.reproducers": [],
+        "armctl.verbs": [
+            "episode = arm_controller.cli:register_episode",
+            "sweep = arm_controller.cli:register_sweep",
+        ],
+        "armctl.reproducers": [
+            "lai2011 = arm_controller.reproduce:main",
+            "torque_limited = arm_controller.torque_limited_report:main",
+        ],
     },
 )

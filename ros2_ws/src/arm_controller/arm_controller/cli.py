@@ -1,0 +1,151 @@
+"""``armctl episode`` and ``armctl sweep`` (entry points of the group ``armctl.verbs``).
+
+Both verbs share the model, controller and plant options; bad values raise ValueError
+subclasses naming the option, which ``armctl`` reports with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+from arm_model import ArmModel
+
+from .base import ControllerError, controller_names, make_controller
+from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
+
+SubParsers = argparse._SubParsersAction
+
+
+def _floats(text: str, option: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError as exc:
+        raise EpisodeError(f"{option} must be comma-separated numbers (got {text!r})") from exc
+    return values
+
+
+def _key_values(items: list[str] | None, option: str, numeric: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise EpisodeError(f"{option} takes KEY=VALUE (got {item!r})")
+        if numeric:
+            try:
+                out[key] = float(value)
+            except ValueError as exc:
+                raise EpisodeError(f"{option} {key}: value must be a number (got {value!r})"
+                                   ) from exc
+        else:
+            try:
+                out[key] = yaml.safe_load(value)
+            except yaml.YAMLError as exc:
+                raise EpisodeError(f"{option} {key}: cannot parse {value!r}") from exc
+    return out
+
+
+def add_common_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", "--model", dest="model", default="lai2011_table1",
+                        help="model preset name or YAML path (default lai2011_table1)")
+    parser.add_argument("--controller", default="lai2011",
+                        help="registered controller name (default lai2011)")
+    parser.add_argument("--set", dest="params", action="append", metavar="KEY=VALUE",
+                        help="controller parameter (repeatable; values parsed as YAML)")
+    parser.add_argument("--duration", type=float, default=100.0, help="s (default 100)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="plant RK4 step, s (default 1e-3)")
+    parser.add_argument("--control-dt", type=float, default=None,
+                        help="controller period, a multiple of dt (default dt)")
+    parser.add_argument("--torque-limit", default=None, metavar="T1,T3",
+                        help="saturation per active joint (N m), applied by the plant and "
+                        "given to the controller")
+    parser.add_argument("--plant-scale", type=float, default=1.0,
+                        help="multiply every mass and inertia of the simulated plant")
+    parser.add_argument("--plant-set", action="append", metavar="KEY=VALUE",
+                        help="set one plant parameter, e.g. links.2.mass=6.25 (repeatable)")
+    parser.add_argument("--noise-position", type=float, default=0.0, help="sigma, rad")
+    parser.add_argument("--noise-velocity", type=float, default=0.0, help="sigma, rad/s")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser.add_argument("--delay-steps", type=int, default=0,
+                        help="command applied this many control steps late")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+
+
+def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
+                                                    tuple[float, ...] | None, PlantOptions]:
+    model = ArmModel.from_source(args.model)
+    if args.controller not in controller_names():
+        raise ControllerError(f"--controller: unknown controller {args.controller!r}; "
+                              f"available: {controller_names()}")
+    params = _key_values(args.params, "--set", numeric=False)
+    limits = None if args.torque_limit is None else _floats(args.torque_limit, "--torque-limit")
+    if limits is not None and (len(limits) != len(model.active_joints)
+                               or not all(v > 0 and math.isfinite(v) for v in limits)):
+        raise EpisodeError(f"--torque-limit must be {len(model.active_joints)} positive numbers, "
+                           f"one per active joint {list(model.active_joints)} "
+                           f"(got {args.torque_limit!r})")
+    plant = PlantOptions(
+        scale=args.plant_scale,
+        settings=tuple(_key_values(args.plant_set, "--plant-set", numeric=True).items()),
+        torque_limits=limits, noise_position=args.noise_position,
+        noise_velocity=args.noise_velocity, seed=args.seed, delay_steps=args.delay_steps)
+    plant.validate(len(model.active_joints))
+    return model, params, limits, plant
+
+
+def _episode(args: argparse.Namespace) -> int:
+    model, params, limits, plant = parse_common(args)
+    controller = make_controller(args.controller, model, params, limits)
+    x0 = x0_from_text(args.x0)
+    config = EpisodeConfig(duration=args.duration, dt=args.dt, control_dt=args.control_dt,
+                           record_every=args.record_every, status_rate_hz=args.status_rate)
+    summary = run_episode(model, controller, x0, config, args.out, plant, plots=not args.no_plots)
+    keys = ("balanced", "time_to_balance", "mode_entered_at", "peak_effort",
+            "saturated_fraction", "final_state_max_abs", "final_energy_error",
+            "real_time_factor")
+    print(json.dumps({k: summary[k] for k in keys}, indent=1, default=str))
+    print(f"wrote {args.out / 'summary.json'} and {args.out / 'bag'}")
+    return 0
+
+
+def register_episode(sub: SubParsers) -> None:
+    parser = sub.add_parser("episode", help="headless closed-loop episode -> bag, summary, plots")
+    add_common_options(parser)
+    parser.add_argument("--x0", default="3.14159265,0,0.39269908,0,0,0",
+                        help="initial state q1,q2,q3,dq1,dq2,dq3 (default the paper's)")
+    parser.add_argument("--record-every", type=int, default=1,
+                        help="record one sample every this many control steps (default 1)")
+    parser.add_argument("--status-rate", type=float, default=50.0,
+                        help="status publication rate, Hz (also on every transition)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    parser.set_defaults(func=_episode)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import SweepGrid, run_sweep_cli
+
+    model, params, limits, plant = parse_common(args)
+    grid = SweepGrid.from_args(args.grid, args.q1, args.q3, args.points)
+    run_sweep_cli(model, args.controller, params, limits, plant, grid,
+                  EpisodeConfig(duration=args.duration, dt=args.dt, control_dt=args.control_dt),
+                  args.out, chunk=args.chunk, progress=not args.no_progress)
+    return 0
+
+
+def register_sweep(sub: SubParsers) -> None:
+    parser = sub.add_parser("sweep", help="closed-loop runs over a grid of initial states")
+    add_common_options(parser)
+    parser.add_argument("--grid", default="q1,q3",
+                        help="two state coordinates to sweep (of q1,q2,q3; default q1,q3)")
+    parser.add_argument("--points", type=int, default=None,
+                        help="points per axis for both axes (overrides --q1/--q3)")
+    parser.add_argument("--q1", type=int, default=20, help="points on the first axis")
+    parser.add_argument("--q3", type=int, default=20, help="points on the second axis")
+    parser.add_argument("--chunk", type=int, default=4096,
+                        help="trajectories simulated at once (default 4096)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=_sweep)

@@ -1,0 +1,295 @@
+"""Headless closed-loop episodes: a controller against the RK4 plant, recorded to a rosbag2 bag.
+
+Simulation model (the same as the sim node's):
+
+* plant: classical RK4 at ``dt`` with the torque held over each step (zero-order hold),
+  optionally with different parameters from the controller's model (``PlantOptions.scale``
+  multiplies every mass and inertia, ``settings`` sets single fields such as
+  ``links.2.mass``), and saturating the applied torques at ``PlantOptions.torque_limits``
+  whatever the controller commands;
+* controller: called every ``control_dt`` (an integer multiple of ``dt``) with the measured
+  state (true state plus Gaussian noise of ``noise_position`` / ``noise_velocity``, drawn from
+  ``seed``); its command reaches the plant ``delay_steps`` control steps later (zero torque
+  before the first command arrives).
+
+Recording: ``/joint_states`` (the plant's true state, effort = the applied torque) and
+``/effort_controller/commands`` (the controller's output when computed) every
+``record_every`` control steps including t = 0 and t = duration (so a 100 s episode at 1 kHz
+holds 100 001 of each, about 17 MB), and ``/arm_controller/status`` at ``status_rate_hz`` and
+at every mode transition. The summary and the plots are computed from the bag
+(:mod:`arm_controller.bag_report`), so a bag recorded by the ROS graph gives the same report.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from arm_model import ArmModel, rk4_step
+
+from . import chain3
+from .bag_io import StatusRecord, write_bag
+from .base import Array, Controller, ControllerError, Transition
+
+
+class EpisodeError(ControllerError):
+    """Bad episode or plant option (the message names it and its range)."""
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """How the simulated plant and its sensors differ from the controller's nominal model."""
+
+    scale: float = 1.0
+    settings: tuple[tuple[str, float], ...] = ()
+    torque_limits: tuple[float, ...] | None = None     # per active joint (N m); None = none
+    noise_position: float = 0.0                        # rad, Gaussian sigma
+    noise_velocity: float = 0.0                        # rad/s, Gaussian sigma
+    seed: int = 0
+    delay_steps: int = 0                               # control steps
+
+    def validate(self, m: int) -> None:
+        if not (math.isfinite(self.scale) and self.scale > 0):
+            raise EpisodeError(f"plant scale must be finite and > 0 (got {self.scale})")
+        for name in ("noise_position", "noise_velocity"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise EpisodeError(f"{name} must be a finite sigma >= 0 (got {value})")
+        if self.delay_steps < 0:
+            raise EpisodeError(f"delay_steps must be >= 0 (got {self.delay_steps})")
+        if self.torque_limits is not None and (
+                len(self.torque_limits) != m
+                or not all(v > 0 and not math.isnan(v) for v in self.torque_limits)):
+            raise EpisodeError(f"torque limits must be {m} positive values, one per active "
+                               f"joint (got {list(self.torque_limits)})")
+
+
+def plant_model(model: ArmModel, options: PlantOptions) -> ArmModel:
+    """The simulated plant: the nominal parameters scaled and with single settings applied."""
+    params = model.params
+    if options.scale != 1.0:
+        params = params.scaled(options.scale)
+    for key, value in options.settings:
+        params = params.with_setting(key, value)
+    return ArmModel(params)
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    duration: float = 100.0
+    dt: float = 1e-3
+    control_dt: float | None = None      # None = dt
+    record_every: int = 1                # control steps between recorded samples
+    status_rate_hz: float = 50.0
+
+    def control_substeps(self) -> int:
+        for name in ("duration", "dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise EpisodeError(f"{name} must be finite and > 0 s (got {value})")
+        control_dt = self.dt if self.control_dt is None else self.control_dt
+        ratio = control_dt / self.dt
+        if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
+            raise EpisodeError(f"control_dt must be a positive integer multiple of dt={self.dt} "
+                               f"(got {control_dt})")
+        if self.record_every < 1:
+            raise EpisodeError(f"record_every must be >= 1 (got {self.record_every})")
+        if not (math.isfinite(self.status_rate_hz) and self.status_rate_hz > 0):
+            raise EpisodeError(f"status_rate_hz must be > 0 (got {self.status_rate_hz})")
+        return round(ratio)
+
+
+@dataclass
+class EpisodeResult:
+    """In-memory record of an episode (the bag holds the same data)."""
+
+    t: Array                    # (K,) recorded sample times
+    q: Array                    # (K, N) true state
+    dq: Array
+    effort: Array               # (K, N) applied torque (0 on passive joints)
+    commands: Array             # (K, m) controller output at the sample times
+    statuses: list[StatusRecord]
+    transitions: list[Transition]
+    compute_time: Array         # (control steps,) controller wall time per call (s)
+    wall_time: float            # s spent in the loop
+    control_dt: float
+    steps: int
+    joint_names: list[str] = field(default_factory=list)
+
+
+def check_state(x0: Sequence[float], n: int) -> Array:
+    x = np.asarray(x0, dtype=float)
+    if x.shape != (2 * n,):
+        raise EpisodeError(f"x0 must hold {2 * n} values [q1..q{n}, dq1..dq{n}] "
+                           f"(got {x.size})")
+    if not np.all(np.isfinite(x)):
+        raise EpisodeError(f"x0 must be finite (got {x.tolist()})")
+    return x
+
+
+def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
+             config: EpisodeConfig, plant: PlantOptions | None = None) -> EpisodeResult:
+    """Run one closed-loop episode (see the module docstring for the simulation model)."""
+    plant = plant or PlantOptions()
+    n = model.n
+    active = [int(i) for i in model.active_index]
+    m = len(active)
+    plant.validate(m)
+    substeps = config.control_substeps()
+    x = check_state(x0, n)
+    sim_model = plant_model(model, plant)
+    control_dt = config.dt * substeps
+    steps = round(config.duration / control_dt)
+    limits = (np.full(m, np.inf) if plant.torque_limits is None
+              else np.asarray(plant.torque_limits, dtype=float))
+    rng = np.random.default_rng(plant.seed)
+    noisy = plant.noise_position > 0 or plant.noise_velocity > 0
+    noise = (rng.normal(size=(steps + 1, 2 * n))
+             * np.repeat([plant.noise_position, plant.noise_velocity], n)).tolist() if noisy \
+        else None
+    status_every = max(1, round(1.0 / (config.status_rate_hz * control_dt)))
+    record_every = config.record_every
+    delay = plant.delay_steps
+    pending: list[list[float]] = [[0.0] * m for _ in range(delay)]
+    zero_full = [0.0] * n
+    limit_list = limits.tolist()
+
+    fast = n == 3
+    step3 = chain3.make_rk4(chain3.Coefficients3.from_model(sim_model)) if fast else None
+    dt = config.dt
+    state = x.tolist()
+    rows: list[list[float]] = []
+    statuses: list[StatusRecord] = []
+    compute_times = np.empty(steps + 1)
+    controller.reset()
+    n_transitions = 0
+    perf = time.perf_counter
+    start = perf()
+    for k in range(steps + 1):
+        t = k * control_dt
+        if noise is None:
+            meas = state
+        else:
+            nk = noise[k]
+            meas = [state[i] + nk[i] for i in range(2 * n)]
+        t0 = perf()
+        command = controller.compute(t, np.array(meas[:n]), np.array(meas[n:]))
+        elapsed = perf() - t0
+        compute_times[k] = elapsed
+        cmd = command.tolist()
+        if delay:
+            pending.append(cmd)
+            applied = pending.pop(0)
+        else:
+            applied = cmd
+        tau = list(zero_full)
+        for j in range(m):
+            v = applied[j]
+            lim = limit_list[j]
+            tau[active[j]] = lim if v > lim else (-lim if v < -lim else v)
+        if k % record_every == 0 or k == steps:
+            rows.append([t, *state, *tau, *cmd])
+        if len(controller.transitions) != n_transitions or k % status_every == 0:
+            n_transitions = len(controller.transitions)
+            s = controller.status()
+            statuses.append(StatusRecord(round(t * 1e9), s.controller, s.mode,
+                                         s.last_transition, s.energy, s.energy_error, s.v1,
+                                         s.v2, tuple(bool(b) for b in s.saturated), elapsed))
+        if k == steps:
+            break
+        if step3 is not None:
+            t1, t2, t3 = tau
+            for _ in range(substeps):
+                state = list(step3(*state, t1, t2, t3, dt))
+        else:
+            xs = np.array(state)
+            full = np.array(tau)
+            for _ in range(substeps):
+                xs = rk4_step(sim_model, xs, full, dt)
+            state = xs.tolist()
+        if not math.isfinite(sum(state)):
+            raise EpisodeError(f"the simulation diverged at t = {t:.4f} s (state {state}); "
+                               "reduce dt or the gains")
+    wall = perf() - start
+    data = np.array(rows)
+    return EpisodeResult(
+        t=data[:, 0], q=data[:, 1:1 + n], dq=data[:, 1 + n:1 + 2 * n],
+        effort=data[:, 1 + 2 * n:1 + 3 * n], commands=data[:, 1 + 3 * n:],
+        statuses=statuses, transitions=list(controller.transitions),
+        compute_time=compute_times, wall_time=wall, control_dt=control_dt, steps=steps,
+        joint_names=[f"joint{i + 1}" for i in range(n)])
+
+
+def record(result: EpisodeResult, bag_dir: Path) -> None:
+    """Write the episode's bag (MCAP) to ``bag_dir``."""
+    t_ns = np.round(result.t * 1e9).astype(np.int64)
+    write_bag(bag_dir, result.joint_names, t_ns, result.q, result.dq, result.effort, t_ns,
+              result.commands, result.statuses)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    return value
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    path.write_text(json.dumps(_jsonable(data), indent=2) + "\n")
+
+
+def run_episode(model: ArmModel, controller: Controller, x0: Sequence[float],
+                config: EpisodeConfig, out_dir: Path, plant: PlantOptions | None = None,
+                plots: bool = True) -> dict[str, Any]:
+    """Simulate, record DIR/bag, summarize the bag into DIR/summary.json, plot DIR/*.png."""
+    from .bag_report import plot_bag, summarize_bag
+
+    plant = plant or PlantOptions()
+    out_dir = Path(out_dir)
+    bag_dir = out_dir / "bag"
+    if bag_dir.exists():
+        raise EpisodeError(f"output bag {str(bag_dir)!r} already exists: choose a new --out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = simulate(model, controller, x0, config, plant)
+    record(result, bag_dir)
+    summary = summarize_bag(bag_dir, model, torque_limits=plant.torque_limits)
+    compute = result.compute_time
+    summary.update({
+        "x0": [float(v) for v in x0],
+        "model": model.params.name,
+        "plant": {**asdict(plant), "settings": dict(plant.settings)},
+        "controller": controller.name,
+        "parameters": {k: v for k, v in controller.parameters().items()},
+        "controller_torque_limits": controller.limits.tolist(),
+        "dt": config.dt, "control_dt": result.control_dt,
+        "wall_time_s": result.wall_time,
+        "real_time_factor": (result.steps * result.control_dt) / max(result.wall_time, 1e-12),
+        "compute_time_us": {"p50": float(np.percentile(compute, 50) * 1e6),
+                            "p99": float(np.percentile(compute, 99) * 1e6)},
+    })
+    write_json(out_dir / "summary.json", summary)
+    if plots:
+        plot_bag(bag_dir, out_dir, model)
+    return summary
+
+
+def x0_from_text(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise EpisodeError(f"--x0 must be comma-separated numbers (got {text!r})") from exc
+
+
