@@ -19,5 +19,12 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": ["armctl = arm_runtime.cli:main"],
+        "armctl.verbs": [
+            "run = arm_runtime.verbs.run:register",
+            "topic = arm_runtime.verbs.topic:register",
+            "service = arm_runtime.verbs.service:register",
+            "node = arm_runtime.verbs.node:register",
+            "bag = arm_runtime.verbs.bag:register",
+        ],
     },
 )

@@ -47,7 +47,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for ep in sorted(entry_points(group=VERBS_GROUP), key=lambda e: e.name):
-        register: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] = ep.load()
+        try:
+            register: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] = (
+                ep.load()
+            )
+        except ImportError as exc:
+            # One package's broken verb must not take the other verbs down with it.
+            print(f"armctl: warning: verb {ep.name!r} unavailable: {exc}", file=sys.stderr)
+            continue
         register(sub)
     _add_reproduce(sub)
     return parser

@@ -1,0 +1,1 @@
+"""``armctl`` verbs of the runtime: run, topic, service, node, bag (ros2's argument order)."""
