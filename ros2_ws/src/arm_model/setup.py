@@ -6,14 +6,14 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["presets/*.yaml", "py.typed"]},
+    package_data={package_name: ["preset_data/*.yaml", "py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/presets", [
-            "arm_model/presets/lai2011_table1.yaml",
-            "arm_model/presets/lai2011_table2.yaml",
-            "arm_model/presets/chen2007_table1.yaml",
+            "arm_model/preset_data/lai2011_table1.yaml",
+            "arm_model/preset_data/lai2011_table2.yaml",
+            "arm_model/preset_data/chen2007_table1.yaml",
         ]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml"],

@@ -1,20 +1,28 @@
-"""Scalar fast path for three-link chains: one state at a time, plain floats, no numpy calls.
+"""Fast path for three-link chains: the dynamics written out entry by entry.
 
-A numpy call costs microseconds of overhead regardless of size, so the general, batched
-``rigid`` module spends most of a single-state step in dispatch. This module evaluates the same
-equations (``rigid``'s absolute-angle form: M = S^T H S, C = S^T c, G = S^T dP/dphi) with
-``math`` on floats, for per-step loops (simulator node, headless episodes). It agrees with
-``rigid`` to rounding (tested to 1e-12), not bit for bit.
+A numpy call costs microseconds of overhead regardless of size, so the general ``rigid``
+module spends most of a single-state step in dispatch, and on a batch it builds (B, 3, 3)
+arrays. This module evaluates the same equations (``rigid``'s absolute-angle form:
+M = S^T H S, C = S^T c, G = S^T dP/dphi, then a cofactor solve) once, written for any
+arithmetic type: on Python floats with ``math`` for per-step loops (simulator node, headless
+episodes), and on numpy arrays of any shape for batches. Results agree with ``rigid`` to
+rounding (tested to 1e-12), not bit for bit.
 """
 
 from __future__ import annotations
 
-from math import cos, sin
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar
 
+import numpy as np
+
+from ._typing import Array
 from .errors import ParameterError
 from .model import ArmModel
 
 State = tuple[float, float, float, float, float, float]
+T = TypeVar("T", float, Any)
 
 
 class Chain3:
@@ -31,7 +39,17 @@ class Chain3:
 
     def accelerations(self, q1: float, q2: float, q3: float, d1: float, d2: float, d3: float,
                       t1: float, t2: float, t3: float) -> tuple[float, float, float]:
-        """ddq = M^-1 (tau - C - G - friction dq) (Lai 2011 eq. (1)), tau = (t1, t2, t3)."""
+        """ddq = M^-1 (tau - C - G - friction dq) (Lai 2011 eq. (1)) on floats."""
+        return self._kernel(math.cos, math.sin, q1, q2, q3, d1, d2, d3, t1, t2, t3)
+
+    def accelerations_array(self, q: Array, dq: Array, tau: Array) -> Array:
+        """The same on arrays of shape (..., 3) (batched; complex input works too)."""
+        a = self._kernel(np.cos, np.sin, q[..., 0], q[..., 1], q[..., 2], dq[..., 0],
+                         dq[..., 1], dq[..., 2], tau[..., 0], tau[..., 1], tau[..., 2])
+        return np.stack(a, axis=-1)
+
+    def _kernel(self, cos: Callable[[T], T], sin: Callable[[T], T], q1: T, q2: T, q3: T,
+                d1: T, d2: T, d3: T, t1: T, t2: T, t3: T) -> tuple[T, T, T]:
         p1 = q1
         p2 = p1 + q2
         p3 = p2 + q3

@@ -5,6 +5,7 @@ State layout everywhere: x = [q, dq] with shape (..., 2N).
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -13,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 from . import rigid
 from ._typing import Array
+from .fast3 import Chain3
 from .model import ArmModel, as_state
 
 
@@ -30,10 +32,27 @@ def wrap_state(x: ArrayLike, n: int) -> Array:
 
 
 def state_derivative(model: ArmModel, x: Array, tau: Array) -> Array:
-    """dx/dt = [dq, ddq] for a validated full torque (..., N)."""
+    """dx/dt = [dq, ddq] for a validated full torque (..., N).
+
+    Three-link chains take the written-out kernel of ``fast3`` (same equations, fewer array
+    passes); other chains the general algorithm of ``rigid``.
+    """
     n = model.n
-    ddq = rigid.accelerations(model.coefficients, x[..., :n], x[..., n:], tau)
+    if n == 3:
+        ddq = _chain3(model).accelerations_array(x[..., :3], x[..., 3:], tau)
+    else:
+        ddq = rigid.accelerations(model.coefficients, x[..., :n], x[..., n:], tau)
     return np.concatenate([x[..., n:], ddq], axis=-1)
+
+
+_CHAIN3_CACHE: weakref.WeakKeyDictionary[ArmModel, Chain3] = weakref.WeakKeyDictionary()
+
+
+def _chain3(model: ArmModel) -> Chain3:
+    chain = _CHAIN3_CACHE.get(model)
+    if chain is None:
+        chain = _CHAIN3_CACHE[model] = Chain3(model)
+    return chain
 
 
 def rk4_step(model: ArmModel, x: ArrayLike, tau: ArrayLike, dt: float) -> Array:

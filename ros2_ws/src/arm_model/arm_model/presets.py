@@ -7,7 +7,7 @@ from pathlib import Path
 from .errors import PresetNotFoundError
 from .parameters import ArmParameters
 
-PRESET_DIR = Path(__file__).with_name("presets")
+PRESET_DIR = Path(__file__).with_name("preset_data")
 
 
 def preset_names() -> list[str]:

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from arm_model import ArmModel, rk4_step, simulate_reference, simulate_rk4, wrap_angle, wrap_state
+from arm_model import (
+    ArmModel,
+    rigid,
+    rk4_step,
+    simulate_reference,
+    simulate_rk4,
+    wrap_angle,
+    wrap_state,
+)
 from arm_model.fast3 import Chain3
 
 # A generic start: no symmetry, every joint moves, link speeds up to ~11 rad/s. (From starts
@@ -92,6 +100,18 @@ def test_wrap_angle_range() -> None:
     np.testing.assert_allclose(x, [4.0 - 2 * np.pi, 0.0, 2 * np.pi - 4.0, 9.0, 9.0, 9.0])
 
 
+def rk4_general(model: ArmModel, x: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+    """RK4 on the general N-link algorithm (rigid.accelerations), as an independent path."""
+    def f(s: np.ndarray) -> np.ndarray:
+        acc = rigid.accelerations(model.coefficients, s[..., :3], s[..., 3:], tau)
+        return np.concatenate([s[..., 3:], acc], axis=-1)
+    k1 = f(x)
+    k2 = f(x + 0.5 * dt * k1)
+    k3 = f(x + 0.5 * dt * k2)
+    k4 = f(x + dt * k3)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def test_scalar_fast_path_equals_batched_rk4() -> None:
     params = ArmModel.from_preset("lai2011_table1").params.with_changes(friction=(0.1, 0.2, 0.3))
     model = ArmModel(params)
@@ -102,3 +122,4 @@ def test_scalar_fast_path_equals_batched_rk4() -> None:
         tau = model.full_torque(rng.uniform(-30, 30, 2))
         fast = np.array(chain.rk4_step(tuple(x), tuple(tau), 1e-3))
         np.testing.assert_allclose(fast, rk4_step(model, x, tau, 1e-3), rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(fast, rk4_general(model, x, tau, 1e-3), rtol=1e-12, atol=1e-13)
