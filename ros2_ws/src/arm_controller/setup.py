@@ -19,7 +19,7 @@ setup(
     description="Lai 2011 swing-up + LQR balance, torque-limited controller, episodes, sweeps",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": ["swingup = arm_controller.swingup_node:main"],
         "armctl.verbs": [
             "episode = arm_controller.cli:register_episode",
             "sweep = arm_controller.cli:register_sweep",
