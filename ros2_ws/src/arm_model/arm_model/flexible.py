@@ -179,17 +179,23 @@ class FlexibleArmModel:
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
-    def from_preset(cls, name: str, **options: object) -> FlexibleArmModel:
-        return cls(load_preset(name), **options)  # type: ignore[arg-type]
+    def from_preset(cls, name: str, *, normalization: Normalization = "tip",
+                    joint_reference: JointReference = "tip") -> FlexibleArmModel:
+        return cls(load_preset(name), normalization=normalization,
+                   joint_reference=joint_reference)
 
     @classmethod
-    def from_yaml(cls, path: str | Path, **options: object) -> FlexibleArmModel:
-        return cls(ArmParameters.from_yaml(path), **options)  # type: ignore[arg-type]
+    def from_yaml(cls, path: str | Path, *, normalization: Normalization = "tip",
+                  joint_reference: JointReference = "tip") -> FlexibleArmModel:
+        return cls(ArmParameters.from_yaml(path), normalization=normalization,
+                   joint_reference=joint_reference)
 
     @classmethod
-    def from_source(cls, source: str, **options: object) -> FlexibleArmModel:
+    def from_source(cls, source: str, *, normalization: Normalization = "tip",
+                    joint_reference: JointReference = "tip") -> FlexibleArmModel:
         """A preset name or a YAML path."""
-        return cls(load_model_source(source), **options)  # type: ignore[arg-type]
+        return cls(load_model_source(source), normalization=normalization,
+                   joint_reference=joint_reference)
 
     def with_passive(self, joints: Iterable[int]) -> FlexibleArmModel:
         """The same arm with other passive joints; boundary conditions re-derived from them
@@ -290,7 +296,10 @@ class FlexibleArmModel:
         """
         theta = np.cumsum(self._rigid_angles(q), axis=-1)   # q_f = 0: joint angles add up
         cos = np.cos(theta[..., :, None] - theta[..., None, :])
-        d = np.einsum("...ab,abpq->...pq", cos, self._coef)
+        n, nq = self.n, self.n_coordinates
+        # One (B, N^2) x (N^2, nq^2) product: the batch runs through BLAS, not a loop.
+        d = (cos.reshape(-1, n * n) @ self._coef.reshape(n * n, nq * nq)).reshape(
+            *theta.shape[:-1], nq, nq)
         return np.asarray(0.5 * (d + np.swapaxes(d, -1, -2)))
 
     def partition(self, q: ArrayLike) -> Partition:
@@ -317,6 +326,25 @@ class FlexibleArmModel:
         """The (N+l, N+l) stiffness of Chen 2007 eq. (1): zero except the K_f block."""
         out = np.zeros((self.n_coordinates, self.n_coordinates))
         out[self.n:, self.n:] = self.stiffness
+        return out
+
+    def torque_map(self) -> Array:
+        """(N+l, N) map from joint torques to generalized forces, Q = torque_map @ tau.
+
+        tau_j acts between the tip tangent of link j-1 and the root tangent of link j, so its
+        virtual work is tau_j d(alpha_j) with alpha_j = q_j + (c - 1) sum_k phi_j-1,k'(l) delta
+        + sum_k phi_jk'(0) delta_jk (c = 1 for ``joint_reference="tip"``, 0 for "axis").
+        With the tip convention and Chen 2007's boundary rule the active columns are [I; 0]:
+        the right-hand side (tau_a, 0, F_f = 0) of eq. (1) and lambda of eq. (23).
+        """
+        out = np.zeros((self.n_coordinates, self.n))
+        out[np.arange(self.n), np.arange(self.n)] = 1.0
+        for link_no, modes in self.modes.items():
+            sl = self.mode_slices[link_no]
+            if modes.boundary == "pinned-free":     # a clamped root has no slope by definition
+                out[sl, link_no - 1] += modes.shape(np.array(0.0), 1)
+            if link_no < self.n and self.joint_reference == "axis":
+                out[sl, link_no] -= modes.shape(np.array(modes.length), 1)  # tip slope, next
         return out
 
     # -- frequencies -----------------------------------------------------------------------

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
+from typing import Any, cast
 
 import numpy as np
 import pytest
 from arm_model import ArmModel, ArmParameters, FlexibleLink, Link, load_preset
 from arm_model.errors import ParameterError, StateError
-from arm_model.flexible import FlexibleArmModel, all_flexible, uniform_flexible_arm
+from arm_model.flexible import (
+    FlexibleArmModel,
+    JointReference,
+    all_flexible,
+    uniform_flexible_arm,
+)
 from numpy.typing import NDArray
 from scipy.integrate import simpson
 
@@ -56,48 +62,77 @@ def textbook_shape(bc: str, z: float, length: float) -> Callable[[Array, int], A
     return lambda x, d: raw(x, d) / tip
 
 
-def brute_force_kinetic_energy(params: ArmParameters, boundaries: dict[int, str],
-                               q: Array, dq: Array, reference: str = "tip") -> float:
-    """1/2 sum int rho |v|^2 dx (beams) + 1/2 (m |v_c|^2 + J w^2) (rigid links), with the
-    velocity of every sampled point from complex-step differentiation of its position."""
+def brute_force_points(params: ArmParameters, boundaries: Mapping[int, str],
+                       q: NDArray[np.complex128], reference: str = "tip",
+                       samples: int = 2001) -> list[tuple[Array, Any, Any]]:
+    """Per link: sample abscissae x, the deflected points (2, len(x)) and the link angle,
+    from the documented kinematics written out link by link (complex q allowed)."""
     shapes: dict[int, list[Callable[[Array, int], Array]]] = {}
     for i, link in enumerate(params.links):
         if link.flexible is not None:
             roots = CLAMPED_FREE if boundaries[i + 1] == "clamped-free" else PINNED_FREE
             shapes[i] = [textbook_shape(boundaries[i + 1], z, link.length)
                          for z in roots[: link.flexible.modes]]
-    n = params.n
-    h = 1e-20
-    qc = q.astype(complex) + 1j * h * dq
     origin = np.zeros(2, dtype=complex)
-    theta: complex = 0.0
-    offset = n
-    energy = 0.0
-    previous_slope: complex = 0.0
+    theta: Any = 0.0
+    offset = params.n
+    previous_slope: Any = 0.0
+    out = []
     for i, link in enumerate(params.links):
-        theta = theta + qc[i] + (previous_slope if reference == "tip" else 0.0)
+        theta = theta + q[i] + (previous_slope if reference == "tip" else 0.0)
         e = np.array([-np.sin(theta), np.cos(theta)])
         normal = np.array([-np.cos(theta), -np.sin(theta)])
+        x = np.linspace(0.0, link.length, samples)
         if i in shapes:
-            x = np.linspace(0.0, link.length, 2001)
-            amplitudes = qc[offset: offset + len(shapes[i])]
-            w = sum(a * f(x, 0) for a, f in zip(amplitudes, shapes[i], strict=True))
-            points = origin[:, None] + x * e[:, None] + w * normal[:, None]
-            speed2 = np.sum((points.imag / h) ** 2, axis=0)
-            energy += 0.5 * link.flexible.linear_density * simpson(speed2, x=x)
-            tip_w = sum(a * f(np.array(link.length), 0)
-                        for a, f in zip(amplitudes, shapes[i], strict=True))
-            previous_slope = sum(a * f(np.array(link.length), 1)
-                                 for a, f in zip(amplitudes, shapes[i], strict=True))
+            amplitudes = q[offset: offset + len(shapes[i])]
             offset += len(shapes[i])
-            origin = origin + link.length * e + tip_w * normal
+            pairs = list(zip(amplitudes, shapes[i], strict=True))
+            w = sum(a * f(x, 0) for a, f in pairs)
+            tip_w = sum(a * f(np.array(link.length), 0) for a, f in pairs)
+            previous_slope = sum(a * f(np.array(link.length), 1) for a, f in pairs)
         else:
-            centre = origin + link.com * e
-            omega = theta.imag / h
-            energy += 0.5 * (link.mass * np.sum((centre.imag / h) ** 2) + link.inertia * omega**2)
+            w = np.zeros_like(x)
+            tip_w = 0.0
             previous_slope = 0.0
-            origin = origin + link.length * e
+        out.append((x, origin[:, None] + x * e[:, None] + w * normal[:, None], theta))
+        origin = origin + link.length * e + tip_w * normal
+    return out
+
+
+def brute_force_kinetic_energy(params: ArmParameters, boundaries: Mapping[int, str],
+                               q: Array, dq: Array, reference: str = "tip") -> float:
+    """1/2 sum int rho |v|^2 dx (beams) + 1/2 (m |v_c|^2 + J w^2) (rigid links), with the
+    velocity of every sampled point from complex-step differentiation of its position."""
+    h = 1e-20
+    links = brute_force_points(params, boundaries, q.astype(complex) + 1j * h * dq, reference)
+    energy = 0.0
+    for link, (x, points, theta) in zip(params.links, links, strict=True):
+        velocity = points.imag / h
+        if link.flexible is not None:
+            speed2 = np.sum(velocity**2, axis=0)
+            energy += 0.5 * link.flexible.linear_density * simpson(speed2, x=x)
+        else:
+            # Points are linear in x on a rigid link: interpolate the centre of mass.
+            v_c = velocity[:, 0] + (velocity[:, -1] - velocity[:, 0]) * link.com / link.length
+            energy += 0.5 * (link.mass * np.sum(v_c**2) + link.inertia * (theta.imag / h) ** 2)
     return float(energy)
+
+
+@pytest.mark.parametrize("reference", ["tip", "axis"])
+def test_point_position_matches_the_documented_kinematics(reference: JointReference) -> None:
+    lai = load_preset("lai2011_table1")
+    beams = [FlexibleLink(7e10, 2e-10, k.mass / k.length, modes=2) for k in lai.links]
+    # Flexible, rigid (non-uniform), flexible: exercises both kinds of joint-to-joint step.
+    links = (replace(lai.links[0], flexible=beams[0]), lai.links[1],
+             replace(lai.links[2], flexible=beams[2]))
+    params = lai.with_changes(links=links)
+    model = FlexibleArmModel(params, joint_reference=reference)
+    for _ in range(3):
+        q = np.concatenate([RNG.uniform(-3, 3, 3), RNG.normal(scale=0.02, size=4)])
+        expected = brute_force_points(params, model.boundary, q.astype(complex), reference, 11)
+        for j, (x, points, _theta) in enumerate(expected, start=1):
+            np.testing.assert_allclose(model.point_position(q, j, x), points.real.T,
+                                       atol=1e-14)
 
 
 # -- frequencies and boundary conditions --------------------------------------------------------
@@ -171,7 +206,7 @@ def test_elastic_energy_is_the_beam_strain_energy() -> None:
 
 # -- the inertia matrix --------------------------------------------------------------------------
 @pytest.mark.parametrize("reference", ["tip", "axis"])
-def test_mass_matrix_symmetric_positive_definite(reference: str) -> None:
+def test_mass_matrix_symmetric_positive_definite(reference: JointReference) -> None:
     arms = [FlexibleArmModel(chen(modes=2), joint_reference=reference),
             FlexibleArmModel(all_flexible(chen(), modes=2), joint_reference=reference),
             FlexibleArmModel(uniform_flexible_arm(5, length=0.4, linear_density=0.3,
@@ -220,24 +255,32 @@ def test_rigid_block_equals_the_rigid_arm_model() -> None:
 
 
 @pytest.mark.parametrize("case", ["chen_pinned", "chen_clamped", "all_tip", "all_axis",
-                                  "mixed_tip"])
+                                  "mixed_tip", "sandwich_tip", "sandwich_axis"])
 def test_kinetic_energy_equals_brute_force_integral(case: str) -> None:
+    reference: JointReference = "axis" if case.endswith("axis") else "tip"
     if case == "chen_pinned":
-        params, reference = chen(modes=2, passive=(3,)), "tip"
+        params = chen(modes=2, passive=(3,))
     elif case == "chen_clamped":
-        params, reference = chen(modes=2, passive=(2,)), "tip"
+        params = chen(modes=2, passive=(2,))
     elif case == "all_tip":
-        params, reference = all_flexible(chen(), modes=2), "tip"
+        params = all_flexible(chen(), modes=2)
     elif case == "all_axis":
-        params, reference = all_flexible(chen(passive=(2,)), modes=2), "axis"
+        params = all_flexible(chen(passive=(2,)), modes=2)
+    elif case.startswith("sandwich"):
+        # Flexible, rigid (non-uniform), flexible; passive middle joint.
+        lai = load_preset("lai2011_table1")
+        beams = [FlexibleLink(7e10, 2e-10, k.mass / k.length, modes=2) for k in lai.links]
+        links = (replace(lai.links[0], flexible=beams[0]), lai.links[1],
+                 replace(lai.links[2], flexible=beams[2]))
+        params = lai.with_changes(links=links)
     else:
         # Flexible link 2 followed by a rigid link 3: the tip convention tilts link 3.
         lai = load_preset("lai2011_table1")
         beam = FlexibleLink(youngs_modulus=7e10, area_moment=2e-10,
                             linear_density=lai.links[1].mass / lai.links[1].length, modes=2)
-        links = list(lai.links)
-        links[1] = replace(links[1], flexible=beam)
-        params, reference = lai.with_changes(links=tuple(links), passive_joints=(3,)), "tip"
+        mixed = list(lai.links)
+        mixed[1] = replace(mixed[1], flexible=beam)
+        params = lai.with_changes(links=tuple(mixed), passive_joints=(3,))
     model = FlexibleArmModel(params, joint_reference=reference)
     for _ in range(4):
         q = np.concatenate([RNG.uniform(-math.pi, math.pi, model.n), np.zeros(model.n_flexible)])
@@ -273,6 +316,44 @@ def test_point_position_tip_deflection_and_rigid_pose() -> None:
     shift = model.point_position(bent, 3, 0.5)[0] - tip
     assert np.linalg.norm(shift) == pytest.approx(0.01, rel=1e-12)
     assert abs(np.dot(shift, [-np.sin(phi[2]), np.cos(phi[2])])) < 1e-15   # normal to link 3
+
+
+@pytest.mark.parametrize("reference", ["tip", "axis"])
+@pytest.mark.parametrize("passive", [(1,), (2,), (3,)])
+def test_torque_map_is_the_virtual_work_of_the_joint_torques(reference: JointReference,
+                                                             passive: tuple[int, ...]) -> None:
+    params = all_flexible(chen(passive=passive), modes=2)
+    model = FlexibleArmModel(params, joint_reference=reference)
+
+    def relative_angles(q: Array) -> Array:
+        # Angle between the tip tangent of link j-1 (or the base axis) and the root tangent of
+        # link j, measured on the deflected centre lines by second-order differences in x.
+        links = brute_force_points(params, model.boundary, q.astype(complex), reference, 20001)
+        tangents = []
+        for _x, points, _theta in links:
+            p = points.real
+            root = -3 * p[:, 0] + 4 * p[:, 1] - p[:, 2]
+            tip = 3 * p[:, -1] - 4 * p[:, -2] + p[:, -3]
+            tangents.append((math.atan2(-root[0], root[1]), math.atan2(-tip[0], tip[1])))
+        out, previous = [], 0.0
+        for root_angle, tip_angle in tangents:
+            out.append(root_angle - previous)
+            previous = tip_angle
+        return np.array(out)
+
+    q0 = np.concatenate([RNG.uniform(-2, 2, 3), np.zeros(model.n_flexible)])
+    h = 1e-5     # balances the O(h^2) truncation and the roundoff of differencing points
+    jac = np.stack([(relative_angles(q0 + h * e) - relative_angles(q0 - h * e)) / (2 * h)
+                    for e in np.eye(model.n_coordinates)], axis=-1)
+    # Second-order one-sided tangents over dx = l / 20000: slope error O(dx^2 phi''').
+    np.testing.assert_allclose(model.torque_map(), jac.T, atol=5e-6)
+    active = model.active_index
+    if reference == "tip":
+        # Chen 2007 eq. (1): tau only on the joint coordinates, F_f = 0.
+        np.testing.assert_allclose(model.torque_map()[:, active],
+                                   np.eye(model.n_coordinates, model.n)[:, active], atol=0)
+    else:
+        assert np.max(np.abs(model.torque_map()[model.n:, active])) > 1.0
 
 
 # -- partition (Chen 2007 eq. (1)) and elimination (eq. (10)) -----------------------------------
@@ -344,11 +425,11 @@ def test_validation_errors() -> None:
     with pytest.raises(StateError, match=r"dq must have shape \(\.\.\., 4\)"):
         model.kinetic_energy(np.zeros(3), np.zeros(3))
     with pytest.raises(ParameterError, match="locked"):
-        model.vibration_frequencies(np.zeros(3), locked="some")
+        model.vibration_frequencies(np.zeros(3), locked=cast(Any, "some"))
     with pytest.raises(ParameterError, match="joint_reference"):
-        FlexibleArmModel(chen(), joint_reference="chord")
+        FlexibleArmModel(chen(), joint_reference=cast(Any, "chord"))
     with pytest.raises(ParameterError, match="normalization"):
-        FlexibleArmModel(chen(), normalization="unit")
+        FlexibleArmModel(chen(), normalization=cast(Any, "unit"))
     with pytest.raises(ParameterError, match="link 1 is not a flexible link"):
         FlexibleArmModel(chen(), boundary_conditions={1: "pinned-free"})
     with pytest.raises(ParameterError, match=r"boundary_conditions\[3\]"):
