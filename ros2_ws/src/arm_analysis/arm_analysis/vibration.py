@@ -29,7 +29,7 @@ from arm_model.flexible import FlexibleArmModel, all_flexible
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import NoFlexibleLinkError, QueryError
-from .linear import DEFAULT_RTOL, controllability_matrix, numerical_rank
+from .linear import DEFAULT_RTOL, controllability_matrix
 
 Array = NDArray[np.floating[Any]]
 
@@ -151,7 +151,11 @@ def vibration_test(model: FlexibleArmModel, q: ArrayLike,
     a, b = vibration_state_space(minv_ff, minv_fa, stiffness)
     gamma = controllability_matrix(a, b)
     sv = np.linalg.svd(gamma, compute_uv=False)
-    rank, tolerance = numerical_rank(sv, rtol)
+    # With one mode both singular values vanish together, so the threshold cannot be relative
+    # to Gamma alone: it is also scaled by the reduced inverse inertia, B's natural size.
+    scale = max(float(sv[0]), float(np.linalg.norm(np.concatenate([minv_fa, minv_ff], -1), 2)))
+    tolerance = rtol * scale
+    rank = int(np.count_nonzero(sv > tolerance))
     omega, alpha = modal_reachability(minv_ff, minv_fa, stiffness)
     remark = ""
     if 1 in model.passive_joints:
