@@ -22,8 +22,12 @@ from . import lie
 from .errors import QueryError
 from .linear import DEFAULT_RTOL, controllability_matrix
 from .stlc import g_sets
-from .vibration import gamma_singular_values, modal_reachability, reduced_inverse_blocks, \
-    vibration_state_space
+from .vibration import (
+    gamma_singular_values,
+    modal_reachability,
+    reduced_inverse_blocks,
+    vibration_state_space,
+)
 
 Array = NDArray[np.floating[Any]]
 
@@ -32,7 +36,7 @@ def degree_grid(step: float = 1.0) -> Array:
     """0, step, ..., 360 degrees (361 points for step 1: both ends, as a closed surface)."""
     if not isinstance(step, int | float) or not 0.01 <= step <= 90.0:
         raise QueryError(f"grid step must be in [0.01, 90] degrees (got {step!r})")
-    count = int(round(360.0 / step)) + 1
+    count = round(360.0 / step) + 1
     return np.linspace(0.0, 360.0, count)
 
 
