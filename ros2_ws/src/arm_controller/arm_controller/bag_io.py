@@ -244,7 +244,7 @@ def read_bag(bag_dir: Path) -> BagData:
             log_times[conn.topic].append(t_ns)
     if not raws[JOINT_STATES]:
         raise ValueError(f"bag {str(bag_dir)!r} has no {JOINT_STATES} messages")
-    first = store.deserialize_cdr(raws[JOINT_STATES][0], JOINT_STATE_TYPE)
+    first: Any = store.deserialize_cdr(raws[JOINT_STATES][0], JOINT_STATE_TYPE)
     names = list(first.name)
     n = len(names)
     js_template = joint_state_template(store, names)
@@ -256,14 +256,15 @@ def read_bag(bag_dir: Path) -> BagData:
 
     joint = _decode_fixed(store, JOINT_STATE_TYPE, raws[JOINT_STATES], js_template, joint_row)
     if raws[COMMANDS]:
-        m = len(store.deserialize_cdr(raws[COMMANDS][0], COMMAND_TYPE).data)
+        first_cmd: Any = store.deserialize_cdr(raws[COMMANDS][0], COMMAND_TYPE)
+        m = len(first_cmd.data)
         commands = _decode_fixed(store, COMMAND_TYPE, raws[COMMANDS], command_template(store, m),
                                  lambda msg: list(msg.data))
     else:
         commands = np.zeros((0, 0))
     statuses = []
     for raw in raws[STATUS]:
-        msg = store.deserialize_cdr(raw, STATUS_TYPE)
+        msg: Any = store.deserialize_cdr(raw, STATUS_TYPE)
         statuses.append(StatusRecord(
             msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg.controller,
             msg.mode, msg.last_transition, msg.energy, msg.energy_error, msg.v1, msg.v2,

@@ -37,6 +37,8 @@ from . import chain3
 from .bag_io import StatusRecord, write_bag
 from .base import Array, Controller, ControllerError, Transition
 
+_DIVERGED = 1e6     # |angle| or |velocity| beyond this: the integration has blown up
+
 
 class EpisodeError(ControllerError):
     """Bad episode or plant option (the message names it and its range)."""
@@ -121,6 +123,7 @@ class EpisodeResult:
     control_dt: float
     steps: int
     joint_names: list[str] = field(default_factory=list)
+    diverged_at: float | None = None    # the state left the finite range (|x| > 1e6) here
 
 
 def check_state(x0: Sequence[float], n: int) -> Array:
@@ -169,6 +172,7 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     compute_times = np.empty(steps + 1)
     controller.reset()
     n_transitions = 0
+    diverged_at: float | None = None
     perf = time.perf_counter
     start = perf()
     for k in range(steps + 1):
@@ -213,17 +217,19 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
             for _ in range(substeps):
                 xs = rk4_step(sim_model, xs, full, dt)
             state = xs.tolist()
-        if not math.isfinite(sum(state)):
-            raise EpisodeError(f"the simulation diverged at t = {t:.4f} s (state {state}); "
-                               "reduce dt or the gains")
+        if not math.isfinite(sum(state)) or max(map(abs, state)) > _DIVERGED:
+            # Stop here: the record ends with the last finite state (summary: diverged_at).
+            diverged_at = t + control_dt
+            break
     wall = perf() - start
     data = np.array(rows)
     return EpisodeResult(
         t=data[:, 0], q=data[:, 1:1 + n], dq=data[:, 1 + n:1 + 2 * n],
         effort=data[:, 1 + 2 * n:1 + 3 * n], commands=data[:, 1 + 3 * n:],
         statuses=statuses, transitions=list(controller.transitions),
-        compute_time=compute_times, wall_time=wall, control_dt=control_dt, steps=steps,
-        joint_names=[f"joint{i + 1}" for i in range(n)])
+        compute_time=compute_times[:len(rows)], wall_time=wall, control_dt=control_dt,
+        steps=steps if diverged_at is None else len(rows),
+        joint_names=[f"joint{i + 1}" for i in range(n)], diverged_at=diverged_at)
 
 
 def record(result: EpisodeResult, bag_dir: Path) -> None:
@@ -275,6 +281,7 @@ def run_episode(model: ArmModel, controller: Controller, x0: Sequence[float],
         "parameters": {k: v for k, v in controller.parameters().items()},
         "controller_torque_limits": controller.limits.tolist(),
         "dt": config.dt, "control_dt": result.control_dt,
+        "diverged_at": result.diverged_at,
         "wall_time_s": result.wall_time,
         "real_time_factor": (result.steps * result.control_dt) / max(result.wall_time, 1e-12),
         "compute_time_us": {"p50": float(np.percentile(compute, 50) * 1e6),

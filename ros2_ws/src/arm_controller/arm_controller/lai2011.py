@@ -113,7 +113,7 @@ def lqr_gain(model: ArmModel, q_weight: Array, r_weight: Array) -> tuple[Array, 
     the continuous-time Riccati equation (23) via python-control ``lqr``; u = -K x."""
     a, b = model.linearize()
     gain, _, _ = control.lqr(a, b, q_weight, r_weight)
-    return np.asarray(gain, dtype=float), a, b
+    return np.asarray(gain, dtype=np.float64), np.asarray(a, np.float64), np.asarray(b, np.float64)
 
 
 class _LaiSetup:

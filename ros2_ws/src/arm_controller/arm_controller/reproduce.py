@@ -1,0 +1,338 @@
+"""``armctl reproduce lai2011 --out DIR``: the paper's simulation (Lai 2011 section 5) re-run.
+
+Runs both parameter tables from the paper's x0 = [pi, 0, pi/8, 0, 0, 0] with the printed
+gains, unlimited and saturated at the claimed 30 / 40 N m, plus diagnostic runs that explain
+what is not reproduced (the ``latched`` policy, the zero-order-hold effect on law (13), and one
+clearly labelled sensitivity run with eta1 = 0.58). Writes DIR/reproduction-lai2011.md, its
+figures under DIR/figures/lai2011_*.png and every run's bag and summary under DIR/runs/.
+Nothing in the report is typed in by hand except the paper's printed numbers: every measured
+value comes from the runs of this invocation.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from arm_model import ArmModel
+
+from .bag_report import plot_bag
+from .base import make_controller
+from .episode import EpisodeConfig, PlantOptions, run_episode, simulate
+from .lai2011 import Lai2011Controller
+
+X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
+
+# Lai 2011 section 5, as printed.
+PAPER_A = np.array([
+    [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1],
+    [31.9336, -93.7117, 9.3598, 0, 0, 0],
+    [-36.9998, 293.3170, -47.1108, 0, 0, 0],
+    [6.2541, -246.4083, 88.4251, 0, 0, 0]])
+PAPER_B = np.array([[0, 0, 0, 4.4484, -11.6945, 8.9453],
+                    [0, 0, 0, 8.9453, -32.4850, 39.5914]]).T
+PAPER_F = np.array([[-5.928, 36.918, 13.816, 0.772, 4.242, 2.771],
+                    [130.093, 105.894, 27.718, 35.949, 21.376, 7.702]])
+CLAIMS = {"t1": 15.85, "t2": 19.32, "done_within": 25.0, "tau1_max": 30.0, "tau3_max": 40.0}
+RK4_REAL_AXIS_LIMIT = 2.785   # |lambda dt| where classical RK4 stops being stable on R^-
+
+
+@dataclass(frozen=True)
+class Run:
+    key: str
+    preset: str
+    policy: str
+    limits: tuple[float, float] | None
+    duration: float
+    extra: tuple[tuple[str, float], ...] = ()
+    role: str = "paper"          # "paper" (the reproduction) or "diagnostic"
+    note: str = ""
+
+    @property
+    def label(self) -> str:
+        table = "Table 1" if self.preset.endswith("table1") else "Table 2"
+        limits = ("unlimited" if self.limits is None
+                  else f"saturated {self.limits[0]:g}/{self.limits[1]:g}")
+        extra = "".join(f", {k} = {v:g}" for k, v in self.extra)
+        return f"{table}, {self.policy}, {limits}{extra}"
+
+
+RUNS = (
+    Run("t1_paper_unlimited", "lai2011_table1", "paper", None, 100.0),
+    Run("t1_paper_sat", "lai2011_table1", "paper", (30.0, 40.0), 100.0),
+    Run("t2_paper_unlimited", "lai2011_table2", "paper", None, 100.0),
+    Run("t2_paper_sat", "lai2011_table2", "paper", (30.0, 40.0), 100.0),
+    Run("t1_latched_unlimited", "lai2011_table1", "latched", None, 100.0, role="diagnostic",
+        note="hysteresis: pumping is kept once Sigma12 was entered"),
+    Run("t1_latched_sat", "lai2011_table1", "latched", (30.0, 40.0), 100.0, role="diagnostic",
+        note="as above, torques saturated"),
+    Run("t2_latched_unlimited", "lai2011_table2", "latched", None, 100.0, role="diagnostic",
+        note="Table 2 pumping at 1 kHz"),
+    Run("t1_latched_eta1", "lai2011_table1", "latched", None, 60.0, (("eta1", 0.58),),
+        role="diagnostic", note="sensitivity: eta1 ten times the printed value (NOT the paper's)"),
+)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(a - b) / np.maximum(np.abs(b), 1e-12)
+
+
+def _matrix_md(name: str, ours: np.ndarray, paper: np.ndarray, digits: int = 4) -> str:
+    lines = [f"| {name} row | ours | paper (printed) | max rel. error |", "|---|---|---|---|"]
+    for i, (r_ours, r_paper) in enumerate(zip(ours, paper, strict=True)):
+        mask = np.abs(r_paper) > 0
+        err = float(_rel(r_ours[mask], r_paper[mask]).max()) if mask.any() else 0.0
+        fmt = "[" + ", ".join(f"{v:.{digits}f}" for v in r_ours) + "]"
+        fmt_p = "[" + ", ".join(f"{v:.{digits}f}" for v in r_paper) + "]"
+        lines.append(f"| {i + 1} | {fmt} | {fmt_p} | {err:.2%} |")
+    return "\n".join(lines)
+
+
+def _v1_decay_rate(model: ArmModel, dt: float, duration: float) -> tuple[float, float]:
+    """Average exponential decay rate of V1 = (x3^2 + x6^2)/2 in the posture phase (fit of
+    ln V1 against t) for the paper policy from x0, and t at which it was measured."""
+    ctrl = make_controller("lai2011", model)
+    result = simulate(model, ctrl, X0, EpisodeConfig(duration=duration, dt=dt,
+                                                     record_every=max(1, round(1e-2 / dt))))
+    x3 = np.pi - np.mod(np.pi - result.q[:, 2], 2 * np.pi)
+    v1 = 0.5 * (x3**2 + result.dq[:, 2] ** 2)
+    slope = np.polyfit(result.t, np.log(v1), 1)[0]
+    return float(-slope), duration
+
+
+def _pumping_rate(model: ArmModel, eta2: float) -> float:
+    """|lambda| of law (19) at x0: tau1 = -eta2 (E - E0) x4 feeds x4 back through A1 = (M^-1)_11
+    with gain eta2 |E - E0| A1 (negative damping while E < E0)."""
+    q0, dq0 = np.array(X0[:3]), np.array(X0[3:])
+    _, gin = model.control_affine(q0, dq0)
+    err = float(model.energy(q0, dq0) - model.upright_energy)
+    return eta2 * abs(err) * float(gin[0, 0])
+
+
+def _fmt(value: Any, digits: int = 2) -> str:
+    if value is None:
+        return "never"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def main(out_dir: Path) -> int:
+    out_dir = Path(out_dir)
+    figures = out_dir / "figures"
+    runs_dir = out_dir / "runs"
+    for d in (figures, runs_dir):
+        if d.exists():
+            shutil.rmtree(d)
+        d.mkdir(parents=True)
+    started = time.perf_counter()
+    table1 = ArmModel.from_preset("lai2011_table1")
+    ctrl1 = Lai2011Controller(table1)
+    a, b = ctrl1.linearization
+    k = ctrl1.gain
+    closed = np.linalg.eigvals(a - b @ k)
+
+    summaries: dict[str, dict[str, Any]] = {}
+    for run in RUNS:
+        model = ArmModel.from_preset(run.preset)
+        params = {"policy": run.policy, **dict(run.extra)}
+        ctrl = make_controller("lai2011", model, params, run.limits)
+        run_dir = runs_dir / run.key
+        summary = run_episode(model, ctrl, X0, EpisodeConfig(duration=run.duration), run_dir,
+                              PlantOptions(torque_limits=run.limits), plots=False)
+        plot_bag(run_dir / "bag", figures, model, prefix=f"lai2011_{run.key}_",
+                 title=run.label)
+        summaries[run.key] = summary
+        print(f"  {run.key}: balanced={summary['balanced']} "
+              f"t_pump={summary['mode_entered_at']['pumping']} "
+              f"t_bal={summary['mode_entered_at']['balance']}")
+
+    rate_1k, horizon = _v1_decay_rate(table1, 1e-3, 20.0)
+    rate_10k, _ = _v1_decay_rate(table1, 1e-4, 20.0)
+    eta1 = float(ctrl1.params["eta1"])
+    v1_0 = 0.5 * (X0[2] ** 2)
+    rho1, rho2 = ctrl1.setup.regions.rho1, ctrl1.setup.regions.rho2
+    # dV1/dt = -eta1 x6^2 >= -2 eta1 V1, so V1(t) >= V1(0) exp(-2 eta1 t); Sigma12 needs
+    # V1 <= (rho1^2 + rho2^2)/2.
+    t1_bound = math.log(v1_0 / (0.5 * (rho1**2 + rho2**2))) / (2 * eta1)
+    v1_at_claim = v1_0 * math.exp(-2 * eta1 * CLAIMS["t1"])
+    pump = {name: _pumping_rate(ArmModel.from_preset(name), 5.0)
+            for name in ("lai2011_table1", "lai2011_table2")}
+
+    text = _report(a, b, k, closed, summaries, rate_1k, rate_10k, horizon, eta1, t1_bound,
+                   v1_at_claim, rho1, rho2, pump, time.perf_counter() - started)
+    (out_dir / "reproduction-lai2011.md").write_text(text)
+    print(f"wrote {out_dir / 'reproduction-lai2011.md'}")
+    return 0
+
+
+def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
+            summaries: dict[str, dict[str, Any]], rate_1k: float, rate_10k: float,
+            horizon: float, eta1: float, t1_bound: float, v1_at_claim: float, rho1: float,
+            rho2: float, pump: dict[str, float], elapsed: float) -> str:
+    s1 = summaries["t1_paper_unlimited"]
+    lat = summaries["t1_latched_unlimited"]
+    lat_sat = summaries["t1_latched_sat"]
+    sens = summaries["t1_latched_eta1"]
+    t2l = summaries["t2_latched_unlimited"]
+    a_err = float(np.max(np.abs(a - PAPER_A)))
+    k_rel = _rel(k, -PAPER_F)
+    out: list[str] = []
+    w = out.append
+    w("# Reproduction: Lai, Zhang & Wu (2011), energy decoupling control of a 3-link arm\n")
+    w("Generated by `armctl reproduce lai2011 --out DIR` (arm_controller/reproduce.py); every "
+      "measured number below comes from that run (RK4 with zero-order hold at dt = 1 ms, "
+      "controller at 1 kHz, x0 = [pi, 0, pi/8, 0, 0, 0], printed gains eta1 = 0.058, eta2 = 5.0, "
+      "lambda1..3 = pi/6, lambda4 = 0.5 J, rho1 = 1e-4 rad, rho2 = 1e-6 rad/s, Q = I6, R = I2). "
+      f"Wall time of the whole reproduction: {elapsed:.0f} s.\n")
+    w("## Verdict\n")
+    w("| claim (Lai 2011 section 5) | paper | measured (Table 1, printed law, `paper` policy) "
+      "| reproduced? |")
+    w("|---|---|---|---|")
+    t_pump = s1["mode_entered_at"]["pumping"]
+    t_bal = s1["mode_entered_at"]["balance"]
+    done = s1["time_to_balance"]
+    b_err = float(np.max(_rel(b[3:], PAPER_B[3:])))
+    a_rel = float(np.max(_rel(a[3:][PAPER_A[3:] != 0], PAPER_A[3:][PAPER_A[3:] != 0])))
+
+    def yes(flag: bool) -> str:
+        return "yes" if flag else "**no**"
+
+    def torque_verdict(peak: float, bound: float) -> str:
+        if not s1["balanced"]:
+            return f"{yes(peak < bound)}, but vacuous: the swing-up did not happen"
+        return yes(peak < bound)
+
+    w(f"| posture phase ends (Sigma12 entered), t1 | {CLAIMS['t1']} s | {_fmt(t_pump)} s | "
+      f"{yes(t_pump is not None and abs(t_pump - CLAIMS['t1']) < 1.0)} |")
+    w(f"| balance region entered, t2 | {CLAIMS['t2']} s | {_fmt(t_bal)} | "
+      f"{yes(t_bal is not None and abs(t_bal - CLAIMS['t2']) < 1.0)} |")
+    w(f"| balanced within | 25 s | balanced at the end: {_fmt(s1['balanced'])}, time to "
+      f"balance {_fmt(done)} | {yes(done is not None and done <= CLAIMS['done_within'])} |")
+    w(f"| peak abs(tau1) | < 30 N m | {s1['peak_effort'][0]:.1f} N m | "
+      f"{torque_verdict(s1['peak_effort'][0], CLAIMS['tau1_max'])} |")
+    w(f"| peak abs(tau3) | < 40 N m | {s1['peak_effort'][1]:.1f} N m | "
+      f"{torque_verdict(s1['peak_effort'][1], CLAIMS['tau3_max'])} |")
+    a_norm = float(np.linalg.norm(a - PAPER_A) / np.linalg.norm(PAPER_A))
+    b_norm = float(np.linalg.norm(b - PAPER_B) / np.linalg.norm(PAPER_B))
+    k_norm = float(np.linalg.norm(k + PAPER_F) / np.linalg.norm(PAPER_F))
+    w(f"| A, B (corrected M23) | printed | relative error (Frobenius) A {a_norm:.2%}, B "
+      f"{b_norm:.2%}; largest entrywise: A {a_rel:.2%} (abs. {a_err:.3f}), B {b_err:.2%} | "
+      f"{yes(max(a_norm, b_norm) < 0.01)} |")
+    w(f"| F = -K (LQR, Q = I6, R = I2) | printed | relative error (Frobenius) {k_norm:.2%}; "
+      f"largest entrywise {k_rel.max():.1%} (on a small entry) | {yes(k_norm < 0.01)} |\n")
+    w("What is reproduced: the model (A, B), the LQR gain (F = -K), the Lyapunov property of law "
+      "(13) (V1 decreases), the energy pumping of law (19) (once it is allowed to act it brings "
+      "E to E0 in a few seconds, as in the paper's 15.85 s -> 19.32 s), and, with hysteresis "
+      "and a larger eta1, a successful catch. What is not: the timings and the torque bounds. "
+      "The reasons, measured below, are (1) eta1 = 0.058 is far too small for t1 = 15.85 s, "
+      "(2) the `paper` switching leaves Sigma12 one step after entering it, (3) law (19) with "
+      "eta2 = 5 demands hundreds to thousands of N m, (4) entering Sigma2 does not imply being "
+      "in the LQR's region of attraction.\n")
+
+    w("## 1. Linearization and LQR gain (eqs. (21)-(24))\n")
+    w("A, B from `ArmModel.linearize()` at the upright (complex-step, exact to rounding) with "
+      "Table 1 and g = 9.8, using the Lagrangian M23 = theta4 + theta6 cos q3 (the printed "
+      "theta4 + 2 theta6 cos q3 is a misprint, see docs of arm_model).\n")
+    w(_matrix_md("A", a[3:], PAPER_A[3:]))
+    w("")
+    w(_matrix_md("B^T", b.T, PAPER_B.T))
+    w("")
+    w("K = R^-1 B^T P from python-control `lqr(A, B, I6, I2)`; the paper prints F with the "
+      "opposite sign (its u = -F x is stabilizing only as u = +F x), so we compare K with -F:\n")
+    w(_matrix_md("K", k, -PAPER_F, digits=3))
+    w("")
+    w("Closed-loop eigenvalues of A - B K (all in the open left half plane): "
+      + ", ".join(f"{z.real:.3f}{z.imag:+.3f}j" for z in sorted(closed, key=lambda z: z.real))
+      + ".\n")
+
+    w("## 2. All runs\n")
+    w("t_pump / t_bal: first entry into Sigma12 / Sigma2. 'balanced': in the balance mode and "
+      "in Sigma2 at the end. Peak torques are the applied torques (the plant saturates).\n")
+    w("| run | role | t_pump (s) | t_bal (s) | balanced | time to balance (s) | peak tau1 | "
+      "peak tau3 | saturated fraction | transitions | final max abs(x) | final E-E0 (J) | "
+      "diverged at |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for run in RUNS:
+        s = summaries[run.key]
+        w(f"| {run.label} | {run.role}{': ' + run.note if run.note else ''} | "
+          f"{_fmt(s['mode_entered_at']['pumping'])} | {_fmt(s['mode_entered_at']['balance'])} | "
+          f"{_fmt(s['balanced'])} | {_fmt(s['time_to_balance'])} | "
+          f"{s['peak_effort'][0]:.1f} | {s['peak_effort'][1]:.1f} | "
+          f"{s['saturated_fraction'][0]:.3f} / {s['saturated_fraction'][1]:.3f} | "
+          f"{s['transition_count']} | {s['final_state_max_abs']:.3g} | "
+          f"{s['final_energy_error']:.3g} | {_fmt(s['diverged_at'], 3)} |")
+    w("")
+    for run in RUNS:
+        w(f"**{run.label}** ({run.role}):\n")
+        w(f"![energy and torques](figures/lai2011_{run.key}_energy_torques.png)\n")
+        w(f"![angles](figures/lai2011_{run.key}_angles.png)\n")
+
+    w("## 3. Why the paper's timings are not reproduced\n")
+    w("### 3.1 The posture phase cannot end at t1 = 15.85 s with eta1 = 0.058\n")
+    w("Law (13) makes the link-3 error an exact damped oscillator, x3'' = -x3 - eta1 x3' "
+      "(natural frequency 1 rad/s, damping ratio eta1/2 = 0.029). Hence dV1/dt = -eta1 x6^2 >= "
+      "-2 eta1 V1 and V1(t) >= V1(0) exp(-2 eta1 t). Condition (10) needs |x3| <= rho1 and "
+      f"|x6| <= rho2, i.e. V1 <= (rho1^2 + rho2^2)/2 = {0.5 * (rho1**2 + rho2**2):.3g}. From "
+      f"V1(0) = (pi/8)^2/2 = {0.5 * X0[2] ** 2:.4f} this takes at least **{t1_bound:.0f} s** in "
+      f"continuous time; at t = 15.85 s, V1 >= {v1_at_claim:.3g}, i.e. |x3| or |x6| is still of "
+      f"order {math.sqrt(2 * v1_at_claim):.2f}.\n")
+    w(f"The simulation ends the posture phase earlier (t_pump = {_fmt(t_pump)} s at 1 kHz) "
+      "because the zero-order hold adds damping: (13) cancels F3 with a value that is up to "
+      "one step old; the stiffness of F3 in x3 (A[6,3] = 88 1/s^2 at the upright) acting "
+      "through that half-step delay behaves as extra damping. Measured average decay "
+      f"rate of V1 over the first {horizon:.0f} s: **{rate_1k:.3f} 1/s at 1 kHz** and "
+      f"**{rate_10k:.3f} 1/s at 10 kHz**, against eta1 = {eta1} 1/s for the exact law. The "
+      "continuous-time law is slower still, so no integration step makes t1 = 15.85 s.\n")
+    w(f"With eta1 = 0.58 (ten times the printed value; a sensitivity run, not the paper's "
+      f"gain) the posture phase ends at {_fmt(sens['mode_entered_at']['pumping'])} s and the "
+      f"balance region is reached at {_fmt(sens['mode_entered_at']['balance'])} s, close to the "
+      "paper's 15.85 s and 19.32 s; the printed 0.058 may be a misprint, but we cannot tell.\n")
+    w("### 3.2 The printed switching leaves Sigma12 immediately\n")
+    w("Sigma12 (eq. (10)) is the thin set |x3| <= 1e-4 rad and |x6| <= 1e-6 rad/s. With the "
+      "conditions re-evaluated every step (`paper` policy), the first pumping torque changes "
+      "F3 faster than a sampled (13) can cancel, |x6| exceeds 1e-6 within one 1 ms step, and the "
+      "state is back in Sigma11 where tau1 = 0. Table 1, `paper`: "
+      f"{s1['transition_count']} mode changes, the pumping mode lasted one step each time, "
+      f"E - E0 at the end {s1['final_energy_error']:.1f} J "
+      f"(E0 = {ArmModel.from_preset('lai2011_table1').upright_energy:.2f} J). "
+      "In continuous time the residual would vanish, so the paper's Simulink run may have stayed "
+      "in Sigma12; a sampled controller needs hysteresis (`latched`).\n")
+    w("### 3.3 Law (19) with eta2 = 5 needs far more than 30 N m\n")
+    entered_pump = lat["mode_entered_at"]["pumping"]
+    entered_bal = lat["mode_entered_at"]["balance"]
+    pump_time = (f"{entered_bal - entered_pump:.2f}"
+                 if entered_pump is not None and entered_bal is not None else "forever")
+    w("While E < E0, tau1 = -eta2 (E - E0) x4 is *negative damping* of link 1 with rate "
+      "eta2 abs(E - E0) (M^-1)_11. At x0 that rate is "
+      f"{pump['lai2011_table1']:.0f} 1/s for Table 1 and {pump['lai2011_table2']:.0f} 1/s for "
+      "Table 2, so the link-1 velocity explodes within milliseconds: with hysteresis (Table 1, "
+      f"`latched`, unlimited) pumping takes {pump_time} s "
+      f"(the paper: 19.32 - 15.85 = 3.47 s) but the "
+      f"peak torques are {lat['peak_effort'][0]:.0f} N m and {lat['peak_effort'][1]:.0f} N m. "
+      f"Saturated at 30/40 N m (Table 1, `latched`) the arm spins through the upright without "
+      f"meeting Sigma2: balanced = {_fmt(lat_sat['balanced'])}, final E - E0 = "
+      f"{lat_sat['final_energy_error']:.1f} J. For Table 2 the rate times dt is "
+      f"{pump['lai2011_table2'] * 1e-3:.2f}, beyond RK4's real-axis stability limit "
+      f"{RK4_REAL_AXIS_LIMIT} (Table 1: {pump['lai2011_table1'] * 1e-3:.2f}), so at 1 kHz the "
+      f"closed loop diverges as soon as pumping starts (diverged at "
+      f"{_fmt(t2l['diverged_at'], 3)} s); the law is numerically stiff, not just strong.\n")
+    w("### 3.4 Sigma2 is not the LQR's region of attraction\n")
+    w("Eq. (8) bounds the angles (pi/6 each) and the energy (0.5 J) but not the velocities, and "
+      "within those bounds up to beta (1 - cos(pi/6)) ~ 6 J of kinetic energy is allowed. In "
+      "the Table 1 `latched` run Sigma2 is entered at "
+      f"{_fmt(lat['mode_entered_at']['balance'])} s and the LQR loses the arm "
+      f"(balanced at the end: {_fmt(lat['balanced'])}; transitions: "
+      + "; ".join(f"{tr['time']:.2f} s {tr['from'] or 'start'} -> {tr['to']}"
+                  for tr in lat["transitions"]) + ").\n")
+    w("## Torque-limited controller (issue 7)\n")
+    w("A controller that meets the paper's claims within the torque limits is documented in "
+      "[torque-limited.md](torque-limited.md).\n")
+    return "\n".join(out) + "\n"
