@@ -142,8 +142,8 @@ class ConfigurationMap:
         top.plot([q3m], [q2m], "rx", markersize=10, label="global minimum")
         if self.singular.any():
             idx = np.argwhere(self.singular)
-            top.plot(self.q3_deg[idx[:, 1]], self.q2_deg[idx[:, 0]], "r.", markersize=1,
-                     label="singular")
+            top.plot(self.q3_deg[idx[:, 1]], self.q2_deg[idx[:, 0]], "o", markersize=5,
+                     markerfacecolor="none", markeredgecolor="red", label="singular")
         top.set_xlabel("q3 (deg)")
         top.set_ylabel("q2 (deg)")
         top.legend(loc="upper right", fontsize=8)
