@@ -11,6 +11,10 @@ Call forms::
     model.stiffness                   # K_f (l, l), diagonal
     model.natural_frequencies()       # beam frequencies (l,), rad/s; ..._hz() in Hz
     model.vibration_frequencies(q, locked="none")   # coupled arm frequencies, rad/s
+    model.torque_map()                # (N+l, N): generalized forces Q = torque_map @ tau
+    model.kinetic_energy(q, dq); model.elastic_energy(q); model.energy(q, dq)
+    model.bias(q, dq); model.forward_dynamics(q, dq, tau)      # for simulation (D = D(q_r))
+    model.point_position(q, link, x)  # deflected points of a link, (..., len(x), 2)
     other = model.with_passive([2])   # boundary conditions follow the new passive joints
     params5 = all_flexible(params)    # section 5: every link flexible, one mode each
 
@@ -56,6 +60,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Literal, cast
 
@@ -309,10 +314,10 @@ class FlexibleArmModel:
         blocks = {r + c: d[..., idx[r][:, None], idx[c][None, :]] for r in "apf" for c in "apf"}
         return Partition(**blocks)
 
-    @property
+    @cached_property
     def stiffness(self) -> Array:
         """K_f (l, l) = diag(EI int phi_k''^2 dx), Chen 2007 eq. (1); in the normalization's units
-        (N/m per tip metre for ``"tip"``)."""
+        (N/m per tip metre for ``"tip"``). Read-only (computed once)."""
         blocks = [self.modes[i].stiffness() for i in self.flexible_links]
         out = np.zeros((self.n_flexible, self.n_flexible))
         start = 0
@@ -320,10 +325,15 @@ class FlexibleArmModel:
             size = block.shape[0]
             out[start: start + size, start: start + size] = block
             start += size
+        out.setflags(write=False)       # cached: shared by every caller
         return out
 
     def stiffness_matrix(self) -> Array:
         """The (N+l, N+l) stiffness of Chen 2007 eq. (1): zero except the K_f block."""
+        return self._stiffness_full.copy()
+
+    @cached_property
+    def _stiffness_full(self) -> Array:
         out = np.zeros((self.n_coordinates, self.n_coordinates))
         out[self.n:, self.n:] = self.stiffness
         return out
@@ -337,6 +347,10 @@ class FlexibleArmModel:
         With the tip convention and Chen 2007's boundary rule the active columns are [I; 0]:
         the right-hand side (tau_a, 0, F_f = 0) of eq. (1) and lambda of eq. (23).
         """
+        return self._torque_map.copy()
+
+    @cached_property
+    def _torque_map(self) -> Array:
         out = np.zeros((self.n_coordinates, self.n))
         out[np.arange(self.n), np.arange(self.n)] = 1.0
         for link_no, modes in self.modes.items():
@@ -350,7 +364,8 @@ class FlexibleArmModel:
     # -- frequencies -----------------------------------------------------------------------
     def natural_frequencies(self) -> Array:
         """(l,) natural frequencies (rad/s) of each flexible link alone under its boundary
-        conditions, omega_k = (b_k l)^2 sqrt(EI / (rho l^4)), in the order of q_f."""
+        conditions, omega_k = (b_k l)^2 sqrt(EI / (rho l^4)) (Chen 2007 section 4.2 boundary
+        conditions), in the order of q_f."""
         return np.concatenate([self.modes[i].natural_frequencies for i in self.flexible_links])
 
     def natural_frequencies_hz(self) -> Array:
@@ -390,6 +405,62 @@ class FlexibleArmModel:
         """V = 1/2 q_f^T K_f q_f (Chen 2007 eq. (1) stiffness), q of shape (..., N+l)."""
         qf = self._full(q, "q")[..., self.n:]
         return np.asarray(0.5 * np.einsum("...p,pq,...q->...", qf, self.stiffness, qf))
+
+    def energy(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """T + V of the assumed-modes model (no gravity: Chen 2007's arm is horizontal)."""
+        return self.kinetic_energy(q, dq) + self.elastic_energy(q)
+
+    # -- dynamics with D = D(q_r) ----------------------------------------------------------
+    def mass_matrix_derivative(self, q: ArrayLike) -> Array:
+        """dD/dq_i for the N joint angles, shape (..., N, N+l, N+l) (D does not depend on q_f).
+
+        theta_a = sum_{c <= a} q_c, so d cos(theta_a - theta_b) / dq_i =
+        -sin(theta_a - theta_b) ([a >= i] - [b >= i]).
+        """
+        theta = np.cumsum(self._rigid_angles(q), axis=-1)
+        n, nq = self.n, self.n_coordinates
+        sin = np.sin(theta[..., :, None] - theta[..., None, :])
+        after = np.tril(np.ones((n, n)))                  # after[a, i] = [a >= i]
+        weight = -sin[..., None, :, :] * (after.T[:, :, None] - after.T[:, None, :])
+        d = (weight.reshape(-1, n * n) @ self._coef.reshape(n * n, nq * nq)).reshape(
+            *theta.shape[:-1], n, nq, nq)
+        return np.asarray(0.5 * (d + np.swapaxes(d, -1, -2)))
+
+    def bias(self, q: ArrayLike, dq: ArrayLike) -> Array:
+        """Coriolis and centrifugal vector b(q, dq) of Chen 2007 eq. (1), (..., N+l).
+
+        From the Lagrangian 1/2 dq^T D(q_r) dq - 1/2 q_f^T K_f q_f with D frozen at q_f = 0
+        (assumption 2): b_k = sum_ij (dD_ki/dq_j - 1/2 dD_ij/dq_k) dq_i dq_j. The paper's
+        vibration analysis drops it (assumption 1); it is here for simulation.
+        """
+        v = self._full(dq, "dq")
+        dd = self.mass_matrix_derivative(q)
+        first = np.einsum("...jki,...i,...j->...k", dd, v, v[..., : self.n])
+        second = 0.5 * np.einsum("...kij,...i,...j->...k", dd, v, v)
+        out = first.copy()
+        out[..., : self.n] -= second
+        return np.asarray(out)
+
+    def forward_dynamics(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> Array:
+        """ddq from Chen 2007 eq. (1): D ddq + b + K q = torque_map @ tau - friction dq_r.
+
+        ``tau`` is the full N-vector of joint torques (0 on passive joints). Gravity is not
+        modelled: a nonzero ``params.gravity`` is an error here.
+        """
+        if self.params.gravity != 0.0:
+            raise ParameterError(f"gravity = {self.params.gravity} m/s^2: FlexibleArmModel "
+                                 "models the horizontal arm of Chen 2007 only (gravity must be 0)")
+        qq, v = self._full(q, "q"), self._full(dq, "dq")
+        t = np.asarray(tau, dtype=float)
+        if t.ndim == 0 or t.shape[-1] != self.n or not np.all(np.isfinite(t)):
+            raise StateError(f"tau must be finite with shape (..., {self.n}) (got {t.shape})")
+        if self.passive_index.size and np.any(t[..., self.passive_index] != 0.0):
+            raise StateError(f"tau must be 0 on passive joint(s) {list(self.passive_joints)}")
+        friction = (np.zeros(self.n) if self.params.friction is None
+                    else np.asarray(self.params.friction, dtype=float))
+        rhs = t @ self._torque_map.T - self.bias(qq, v) - qq @ self._stiffness_full
+        rhs[..., : self.n] -= friction * v[..., : self.n]
+        return np.asarray(np.linalg.solve(self.mass_matrix(qq), rhs[..., None])[..., 0])
 
     # -- kinematics ------------------------------------------------------------------------
     def _frames(self, q: Array) -> tuple[Array, Array]:
@@ -468,6 +539,8 @@ def all_flexible(params: ArmParameters,
     inertia = m l^2 / 12, with ``modes`` modes (1 in the paper).
     """
     n = params.n
+    if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 10:
+        raise ParameterError(f"modes must be an integer in [1, 10] (got {modes!r})")
     if beams is None or isinstance(beams, FlexibleLink):
         given: list[FlexibleLink | None] = [beams] * n
     else:
@@ -485,8 +558,6 @@ def all_flexible(params: ArmParameters,
                     "pass beams= (a FlexibleLink, or one per link)")
             beam = replace(template, linear_density=link.mass / link.length,
                            width=None, thickness=None)
-        if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= 10:
-            raise ParameterError(f"modes must be an integer in [1, 10] (got {modes!r})")
         beam = replace(beam, modes=modes)
         m = beam.linear_density * link.length
         links.append(Link(m, link.length, 0.5 * link.length, m * link.length**2 / 12.0, beam))

@@ -413,6 +413,52 @@ def test_section5_all_flexible_arm() -> None:
                                rtol=1e-12)
 
 
+# -- dynamics with D(q_r) -----------------------------------------------------------------------
+def test_mass_matrix_derivative_matches_finite_differences() -> None:
+    model = FlexibleArmModel(all_flexible(chen(), modes=2))
+    q = RNG.uniform(-3, 3, (5, 3))
+    h = 1e-6
+    numeric = np.stack([(model.mass_matrix(q + h * e) - model.mass_matrix(q - h * e)) / (2 * h)
+                        for e in np.eye(3)], axis=1)
+    np.testing.assert_allclose(model.mass_matrix_derivative(q), numeric, atol=1e-9)
+
+
+def test_power_balance_and_energy_conservation() -> None:
+    from scipy.integrate import solve_ivp
+
+    model = FlexibleArmModel(all_flexible(chen(passive=(2,)), modes=1))
+    nq = model.n_coordinates
+    q = np.concatenate([RNG.uniform(-2, 2, 3), RNG.normal(scale=0.01, size=model.n_flexible)])
+    dq = RNG.normal(size=nq)
+    tau = np.array([0.4, 0.0, -0.3])
+    # dE/dt = Q . dq, with Q = torque_map @ tau the generalized force of the joint torques.
+    ddq = model.forward_dynamics(q, dq, tau)
+    h = 1e-6
+    de = (model.energy(q + h * dq, dq + h * ddq) - model.energy(q - h * dq, dq - h * ddq)) / (2 * h)
+    assert float(de) == pytest.approx(float(dq @ model.torque_map() @ tau), rel=1e-6)
+
+    def rhs(_t: float, x: Array) -> Array:
+        return np.concatenate([x[nq:], model.forward_dynamics(x[:nq], x[nq:], np.zeros(3))])
+
+    sol = solve_ivp(rhs, (0.0, 0.5), np.concatenate([q, dq]), method="DOP853",
+                    rtol=1e-11, atol=1e-12)
+    energy = model.energy(sol.y[:nq].T, sol.y[nq:].T)
+    assert np.max(np.abs(energy - energy[0])) < 1e-8 * energy[0]
+    # The motion really exercises the modes and the joints.
+    assert np.ptp(sol.y[3]) > 0.001 and np.ptp(sol.y[1]) > 0.1
+
+
+def test_forward_dynamics_validation() -> None:
+    model = FlexibleArmModel(chen())
+    with pytest.raises(StateError, match="tau must be 0 on passive joint"):
+        model.forward_dynamics(np.zeros(4), np.zeros(4), [0.1, 0.0, 0.2])
+    with pytest.raises(StateError, match=r"tau must be finite with shape \(\.\.\., 3\)"):
+        model.forward_dynamics(np.zeros(4), np.zeros(4), [0.1, 0.0])
+    with pytest.raises(ParameterError, match="gravity must be 0"):
+        FlexibleArmModel(chen().with_changes(gravity=9.8)).forward_dynamics(
+            np.zeros(4), np.zeros(4), np.zeros(3))
+
+
 # -- validation ----------------------------------------------------------------------------------
 def test_validation_errors() -> None:
     with pytest.raises(ParameterError, match="at least one flexible link"):
