@@ -151,6 +151,12 @@ def test_chen_table1_boundary_follows_passive_joint_and_frequencies() -> None:
                                    rtol=1e-12)
         assert other.natural_frequencies()[0] == pytest.approx(20.330, abs=1e-3)
         assert other.natural_frequencies_hz()[0] == pytest.approx(3.2356, abs=1e-4)
+    # An explicit override beats the rule (a clamped root on the passive joint 3).
+    forced = FlexibleArmModel(chen(), boundary_conditions={3: "clamped-free"})
+    assert forced.boundary == {3: "clamped-free"}
+    np.testing.assert_allclose(forced.natural_frequencies(), [CLAMPED_FREE[0] ** 2 * scale],
+                               rtol=1e-12)
+    assert forced.with_passive([3]).boundary == {3: "pinned-free"}   # with_passive re-derives
     two = FlexibleArmModel(chen(modes=2))
     np.testing.assert_allclose(two.natural_frequencies(), np.array(PINNED_FREE) ** 2 * scale,
                                rtol=1e-12)
