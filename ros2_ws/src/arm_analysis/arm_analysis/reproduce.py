@@ -52,7 +52,9 @@ def _linear_rows(rng: np.random.Generator) -> list[Row]:
     rows = []
     for passive in (3, 2, 1):
         model = _model(passive)
-        ranks, ctrb_ranks, eigs = set(), set(), set()
+        ranks: set[int] = set()
+        ctrb_ranks: set[int] = set()
+        eigs: set[str] = set()
         for q in _random_angles(rng, 50):
             result = linear_at_equilibrium(model, _rest(q))
             ranks.add(result.rank)
