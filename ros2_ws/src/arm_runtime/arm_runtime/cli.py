@@ -39,14 +39,29 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
     parser.set_defaults(func=run)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _requested_verb(argv: Sequence[str] | None) -> str | None:
+    """The verb named on the command line, if any (the first non-option argument)."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    for arg in args:
+        if not arg.startswith("-"):
+            return arg
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv`` naming a known verb only that verb's package is imported."""
     parser = argparse.ArgumentParser(
         prog="armctl",
         description="Underactuated arm tools: the ros2 CLI's habits for the embedded runtime, "
         "plus headless episodes, sweeps, analyses and paper reproductions.",
     )
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    for ep in sorted(entry_points(group=VERBS_GROUP), key=lambda e: e.name):
+    verbs = sorted(entry_points(group=VERBS_GROUP), key=lambda e: e.name)
+    wanted = _requested_verb(argv)
+    if wanted is not None and any(ep.name == wanted for ep in verbs):
+        # Importing every package's verbs (scipy, sympy, ...) costs seconds; load only one.
+        verbs = [ep for ep in verbs if ep.name == wanted]
+    for ep in verbs:
         try:
             register: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] = (
                 ep.load()
@@ -56,12 +71,13 @@ def build_parser() -> argparse.ArgumentParser:
             print(f"armctl: warning: verb {ep.name!r} unavailable: {exc}", file=sys.stderr)
             continue
         register(sub)
-    _add_reproduce(sub)
+    if wanted is None or wanted == "reproduce" or len(verbs) != 1:
+        _add_reproduce(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         code: int = args.func(args)

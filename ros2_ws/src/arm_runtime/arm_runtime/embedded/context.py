@@ -121,6 +121,24 @@ def _handle_signal(signum: int, frame: Any) -> None:
         previous(signum, frame)  # default_int_handler raises KeyboardInterrupt, like rclpy
 
 
+_atexit_installed = False
+
+
+def _shutdown_all() -> None:
+    for context in list(_all_contexts):
+        context.try_shutdown()
+
+
+def _install_atexit() -> None:
+    """Delete DDS entities before interpreter teardown (late __del__ calls can hang)."""
+    global _atexit_installed
+    if not _atexit_installed:
+        import atexit
+
+        atexit.register(_shutdown_all)
+        _atexit_installed = True
+
+
 def install_signal_handlers() -> None:
     """SIGINT and SIGTERM handlers (only from the main thread; a no-op elsewhere)."""
     global _handlers_installed
@@ -143,6 +161,7 @@ def init(
     ctx = context or _default_context
     ctx.init(args, domain_id=domain_id)
     _all_contexts.add(ctx)
+    _install_atexit()
     if signal_handler_options is None or bool(signal_handler_options):
         install_signal_handlers()
 

@@ -56,7 +56,12 @@ class Probe(rclpy.Node):
             self.create_timer(0.5, self.sim_tick)
             emit(ready=True, use_sim_time=self.get_parameter("use_sim_time").value)
         elif role == "spin":
-            emit(ready=True)
+            # Announce readiness from inside spin, so a signal cannot land before it.
+            self.once = self.create_timer(0.01, self.ready_once)
+
+    def ready_once(self) -> None:
+        self.once.cancel()
+        emit(ready=True)
 
     def talk(self) -> None:
         self.count += 1

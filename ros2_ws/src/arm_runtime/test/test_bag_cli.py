@@ -1,0 +1,134 @@
+"""Bags through the API and armctl (record -> play -> record), and CLI bad-input exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from arm_runtime.bag import BagReader, BagWriter
+from arm_runtime.embedded.messages import get_message, serialize
+from arm_runtime.embedded.qos import qos_profile_sensor_data
+
+pytestmark = [pytest.mark.timeout(90)]
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_bag_writer_reader_round_trip(tmp_path: Path, storage: str) -> None:
+    JointState = get_message("sensor_msgs/msg/JointState")
+    Status = get_message("arm_interfaces/msg/ControllerStatus")
+    path = tmp_path / "bag"
+    with BagWriter(path, storage=storage) as bag:
+        bag.add_topic("/joint_states", "sensor_msgs/msg/JointState", qos=qos_profile_sensor_data)
+        bag.add_topic("/arm_controller/status", "arm_interfaces/msg/ControllerStatus")
+        for i in range(5):
+            bag.write("/joint_states", 1_000 + i, JointState(position=[float(i)]))
+        bag.write("/arm_controller/status", 1_002, serialize(Status(mode="balance")))
+        with pytest.raises(KeyError, match="add_topic first"):
+            bag.write("/nope", 0, b"")
+    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == storage
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    js_qos = topics["/joint_states"]["topic_metadata"]["offered_qos_profiles"]
+    assert js_qos[0]["reliability"] == "best_effort" and js_qos[0]["depth"] == 5
+    assert topics["/joint_states"]["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+    with BagReader(path) as reader:
+        info = reader.topics()
+        assert info["/joint_states"].count == 5
+        assert info["/joint_states"].qos[0].depth == 5
+        decoded = list(reader.messages())
+    assert [t for _, t, _ in decoded] == [1000, 1001, 1002, 1002, 1003, 1004]
+    statuses = [m for topic, _, m in decoded if topic == "/arm_controller/status"]
+    assert statuses == [Status(mode="balance")]
+
+
+def test_bag_flushes_while_open(tmp_path: Path) -> None:
+    bag = BagWriter(tmp_path / "bag", flush_period_s=0.0)
+    bag.add_topic("/x", "std_msgs/msg/String")
+    mcap = tmp_path / "bag" / "bag.mcap"
+    before = mcap.stat().st_size
+    bag.write("/x", 1, get_message("std_msgs/msg/String")(data="y" * 1000))
+    assert mcap.stat().st_size > before + 1000  # on disk before close
+    bag.close()
+
+
+@pytest.mark.dds
+def test_record_play_record_equal_streams(
+    tmp_path: Path, spawn: Any, armctl: Any, dds_env: dict[str, str]
+) -> None:
+    first, second = tmp_path / "first", tmp_path / "second"
+    rec = spawn(armctl("bag", "record", "-o", str(first), "/joint_states", "/chatter",
+                       "--type", "/joint_states:sensor_msgs/msg/JointState",
+                       "--type", "/chatter:std_msgs/msg/String"))
+    time.sleep(1.0)
+    for topic, type_name, values in (
+        ("/joint_states", "sensor_msgs/msg/JointState", "{name: [a], position: [1.5]}"),
+        ("/chatter", "std_msgs/msg/String", "{data: hi}"),
+    ):
+        out = subprocess.run(armctl("topic", "pub", "-r", "50", "-t", "20", topic, type_name,
+                                    values), env=dds_env, capture_output=True, timeout=30)
+        assert out.returncode == 0, out.stderr
+    time.sleep(0.5)
+    rec.signal(2)  # SIGINT: the bag is closed cleanly
+    assert rec.wait(timeout=10) == 0
+
+    rec2 = spawn(armctl("bag", "record", "-o", str(second), "/joint_states", "/chatter",
+                        "--type", "/joint_states:sensor_msgs/msg/JointState",
+                        "--type", "/chatter:std_msgs/msg/String"))
+    time.sleep(1.0)
+    play = subprocess.run(armctl("bag", "play", str(first), "--rate", "2",
+                                 "--wait-for-subscribers", "1"),
+                          env=dds_env, capture_output=True, text=True, timeout=30)
+    assert play.returncode == 0, play.stderr
+    time.sleep(0.5)
+    rec2.signal(2)
+    assert rec2.wait(timeout=10) == 0
+
+    def stream(path: Path) -> list[tuple[str, bytes]]:
+        with BagReader(path) as reader:
+            return [(topic, data) for topic, _, data in reader.raw_messages()]
+
+    one, two = stream(first), stream(second)
+    assert len(one) == 40
+    assert one == two  # same topics, order and bytes
+    info = subprocess.run(armctl("bag", "info", str(second)), env=dds_env, capture_output=True,
+                          text=True, timeout=30)
+    assert "Messages:          40" in info.stdout
+    assert "Topic: /chatter | Type: std_msgs/msg/String | Count: 20" in info.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["run", "arm_runtime", "nope"], "no executable 'nope' in package 'arm_runtime'"),
+        (["run", "no_such_pkg", "x"], "package 'no_such_pkg' not found"),
+        (["run", "arm_runtime", "armctl", "--ros-args", "--bogus"], "unknown --ros-args"),
+        (["run", "arm_runtime", "armctl", "--ros-args", "--params-file", "/nonexistent.yaml"],
+         "cannot read params file"),
+        (["topic", "pub", "/x", "foo_msgs/msg/Nope", "{}"], "unknown message type"),
+        (["topic", "pub", "/x", "std_msgs/msg/String", "{nope: 1}"], "has no field 'nope'"),
+        (["topic", "echo", "/x", "bad/type/name/x"], "invalid type name"),
+        (["service", "call", "/x", "std_srvs/srv/Nope", "{}"], "unknown service type"),
+        (["bag", "info", "/nonexistent/bag"], "no bag at"),
+    ],
+)
+def test_cli_bad_input_exits_2(args: list[str], text: str, armctl: Any, dds_env: Any) -> None:
+    out = subprocess.run(armctl(*args), env=dds_env, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert text in out.stderr
+
+
+@pytest.mark.dds
+def test_topic_echo_once_and_list(spawn: Any, armctl: Any, dds_env: Any) -> None:
+    spawn(armctl("topic", "pub", "-r", "20", "/chatter", "std_msgs/msg/String", "{data: hey}"))
+    echo = subprocess.run(armctl("topic", "echo", "--once", "/chatter"), env=dds_env,
+                          capture_output=True, text=True, timeout=30)
+    assert echo.returncode == 0, echo.stderr
+    assert echo.stdout == "data: hey\n---\n"
+    listing = subprocess.run(armctl("topic", "list", "-t"), env=dds_env, capture_output=True,
+                             text=True, timeout=30)
+    assert "/chatter [std_msgs/msg/String]" in listing.stdout.splitlines()
