@@ -39,21 +39,21 @@ class ParameterError(ArmRuntimeError):
     """Base of parameter errors (the embedded counterparts of rclpy.exceptions)."""
 
 
-class ParameterNotDeclaredException(ParameterError):
+class ParameterNotDeclaredException(ParameterError):  # noqa: N818 - rclpy\'s name
     """Access to a parameter that was not declared (rclpy raises the same name)."""
 
 
-class ParameterAlreadyDeclaredException(ParameterError):
+class ParameterAlreadyDeclaredException(ParameterError):  # noqa: N818 - rclpy\'s name
     """``declare_parameter`` of a name that is already declared."""
 
 
-class InvalidParameterTypeException(ParameterError, TypeError):
+class InvalidParameterTypeException(ParameterError, TypeError):  # noqa: N818 - rclpy\'s name
     """A parameter value whose type does not match the declared type."""
 
 
-class NotInitializedException(ArmRuntimeError):
+class NotInitializedException(ArmRuntimeError):  # noqa: N818 - rclpy\'s name
     """The runtime was used before ``init()`` or after ``shutdown()``."""
 
 
-class ExternalShutdownException(ArmRuntimeError):
+class ExternalShutdownException(ArmRuntimeError):  # noqa: N818 - rclpy\'s name
     """The context was shut down from outside the executor (e.g. by SIGTERM) while spinning."""

@@ -5,7 +5,7 @@ For the bringup package's ``armctl launch``::
     from arm_runtime.launch import ProcessGroup, node_command
 
     with ProcessGroup() as group:
-        group.start("sim", node_command("arm_sim", "sim_node", ["--ros-args", "-p", "rate:=1000.0"]))
+        group.start("sim", node_command("arm_sim", "sim_node", ["--ros-args", "-p", "x:=1"]))
         group.start("swingup", node_command("arm_controller", "swingup"))
         group.wait_any()          # returns the name of the first process that exits
     # leaving the block stops the rest: SIGINT, then SIGTERM, then SIGKILL (whole groups)
@@ -16,6 +16,7 @@ behind; ``stop_all`` returns the exit codes by name.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -106,10 +107,8 @@ class ProcessGroup:
     def _signal_all(self, signum: int) -> None:
         for proc in self._procs.values():
             if proc.poll() is None:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(proc.pid, signum)
-                except ProcessLookupError:
-                    pass
 
     def stop_all(self) -> dict[str, int]:
         """SIGINT every group, then SIGTERM, then SIGKILL; exit codes by name."""
@@ -124,10 +123,8 @@ class ProcessGroup:
             self.wait_all(timeout)
         for name, proc in self._procs.items():
             # Reap and kill whatever a node left in its group (grandchildren).
-            try:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(proc.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
             code = proc.wait()
             self._codes[name] = code
         return dict(self._codes)

@@ -9,7 +9,7 @@ Node code is written against rclpy's API and imports it only from here::
     class Sim(rclpy.Node):
         def __init__(self) -> None:
             super().__init__("sim")
-            self.pub = self.create_publisher(JointState, "/joint_states", rclpy.qos_profile_sensor_data)
+            self.pub = self.create_publisher(JointState, "/joint_states", 10)
             self.create_timer(0.001, self.step)
             ...
 

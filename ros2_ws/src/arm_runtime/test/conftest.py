@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import os
@@ -14,7 +15,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-
 from arm_runtime.embedded.dds import loopback_config_path
 
 NODES = Path(__file__).parent / "nodes"
@@ -35,7 +35,9 @@ def dds_env(monkeypatch: pytest.MonkeyPatch) -> dict[str, str]:
     monkeypatch.setenv("CYCLONEDDS_URI", uri)
     monkeypatch.setenv("ARM_RUNTIME", "embedded")
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=domain, CYCLONEDDS_URI=uri, ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1")
+    env.update(
+        ROS_DOMAIN_ID=domain, CYCLONEDDS_URI=uri, ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1"
+    )
     return env
 
 
@@ -75,8 +77,10 @@ class Proc:
                     return dict(data)
         finally:
             selector.close()
-        raise AssertionError(f"no JSON line{f' with {want!r}' if want else ''} in {timeout} s; "
-                             f"stderr: {self.stderr_text()}")
+        raise AssertionError(
+            f"no JSON line{f' with {want!r}' if want else ''} in {timeout} s; "
+            f"stderr: {self.stderr_text()}"
+        )
 
     def stderr_text(self) -> str:
         if self.popen.poll() is None:
@@ -92,10 +96,8 @@ class Proc:
 
     def kill(self) -> None:
         if self.popen.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
             self.popen.wait(timeout=5)
 
 

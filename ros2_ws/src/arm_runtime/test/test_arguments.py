@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from cyclonedds.qos import Policy
-
 from arm_runtime.embedded import names
 from arm_runtime.embedded.arguments import (
     Remap,
@@ -28,16 +26,39 @@ from arm_runtime.embedded.qos import (
     to_dds_qos,
 )
 from arm_runtime.errors import ParamsFileError, RosArgsError
+from cyclonedds.qos import Policy
 
 
 def test_parse_ros_args_sections() -> None:
-    argv = ["node", "user", "--ros-args", "-p", "a:=1", "-r", "x:=y", "--", "more",
-            "--ros-args", "--param", "b:=[1.0, 2.0]", "--log-level", "debug",
-            "-r", "talker:__node:=t2", "-p", "c:=hello", "-p", "d:=true"]
+    argv = [
+        "node",
+        "user",
+        "--ros-args",
+        "-p",
+        "a:=1",
+        "-r",
+        "x:=y",
+        "--",
+        "more",
+        "--ros-args",
+        "--param",
+        "b:=[1.0, 2.0]",
+        "--log-level",
+        "debug",
+        "-r",
+        "talker:__node:=t2",
+        "-p",
+        "c:=hello",
+        "-p",
+        "d:=true",
+    ]
     args = parse_ros_args(argv)
     assert remove_ros_args(argv) == ["node", "user", "more"]
     assert [p for _, p in args.param_sources] == [
-        (None, "a", 1), (None, "b", [1.0, 2.0]), (None, "c", "hello"), (None, "d", True)
+        (None, "a", 1),
+        (None, "b", [1.0, 2.0]),
+        (None, "c", "hello"),
+        (None, "d", True),
     ]
     assert args.remaps == [Remap("x", "y"), Remap("__node", "t2", "talker")]
     assert args.log_levels == {"": "debug"}
@@ -65,7 +86,10 @@ def test_params_file_layout_and_errors(tmp_path: Path) -> None:
         "/**:\n  ros__parameters:\n    a: 1\n"
         "/arm:\n  sim:\n    ros__parameters:\n      rate: 1000.0\n      gains: {kp: 2.0}\n"
     )
-    assert load_params_file(good) == {"/**": {"a": 1}, "/arm/sim": {"rate": 1000.0, "gains.kp": 2.0}}
+    assert load_params_file(good) == {
+        "/**": {"a": 1},
+        "/arm/sim": {"rate": 1000.0, "gains.kp": 2.0},
+    }
     args = parse_ros_args(["--ros-args", "--params-file", str(good), "-p", "a:=5"])
     assert parameter_overrides(args, "/arm/sim") == {"a": 5, "rate": 1000.0, "gains.kp": 2.0}
     assert parameter_overrides(args, "/other") == {"a": 5}
@@ -107,9 +131,14 @@ def test_name_expansion_and_remapping() -> None:
     assert names.remap_name("/chatter", rules, "a", "/") == "/talk"
     assert names.remap_name("/x", rules, "a", "/") == "/x"
     assert names.remap_name("/x", rules, "b", "/") == "/only_b"
-    assert names.service_to_dds("/add_two_ints") == ("rq/add_two_intsRequest", "rr/add_two_intsReply")
+    assert names.service_to_dds("/add_two_ints") == (
+        "rq/add_two_intsRequest",
+        "rr/add_two_intsReply",
+    )
     assert names.dds_to_service("rr/add_two_intsReply") == "/add_two_ints"
-    assert names.dds_to_ros_type("sensor_msgs::msg::dds_::JointState_") == "sensor_msgs/msg/JointState"
+    assert (
+        names.dds_to_ros_type("sensor_msgs::msg::dds_::JointState_") == "sensor_msgs/msg/JointState"
+    )
     with pytest.raises(ValueError, match="invalid node name"):
         names.validate_node_name("2bad")
 
@@ -118,9 +147,14 @@ def test_qos_profiles_and_mapping() -> None:
     assert qos_from(7) == QoSProfile(depth=7)
     default = qos_from(10)
     assert (default.history, default.reliability, default.durability) == (
-        HistoryPolicy.KEEP_LAST, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
+        HistoryPolicy.KEEP_LAST,
+        ReliabilityPolicy.RELIABLE,
+        DurabilityPolicy.VOLATILE,
+    )
     assert (qos_profile_sensor_data.depth, qos_profile_sensor_data.reliability) == (
-        5, ReliabilityPolicy.BEST_EFFORT)
+        5,
+        ReliabilityPolicy.BEST_EFFORT,
+    )
     with pytest.raises(ValueError, match="History and/or depth"):
         QoSProfile()
     with pytest.raises(TypeError):

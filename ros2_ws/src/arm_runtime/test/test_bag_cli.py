@@ -9,7 +9,6 @@ from typing import Any
 
 import pytest
 import yaml
-
 from arm_runtime.bag import BagReader, BagWriter
 from arm_runtime.embedded.messages import get_message, serialize
 from arm_runtime.embedded.qos import qos_profile_sensor_data
@@ -61,28 +60,58 @@ def test_record_play_record_equal_streams(
     tmp_path: Path, spawn: Any, armctl: Any, dds_env: dict[str, str]
 ) -> None:
     first, second = tmp_path / "first", tmp_path / "second"
-    rec = spawn(armctl("bag", "record", "-o", str(first), "/joint_states", "/chatter",
-                       "--type", "/joint_states:sensor_msgs/msg/JointState",
-                       "--type", "/chatter:std_msgs/msg/String"))
+    rec = spawn(
+        armctl(
+            "bag",
+            "record",
+            "-o",
+            str(first),
+            "/joint_states",
+            "/chatter",
+            "--type",
+            "/joint_states:sensor_msgs/msg/JointState",
+            "--type",
+            "/chatter:std_msgs/msg/String",
+        )
+    )
     time.sleep(1.0)
     for topic, type_name, values in (
         ("/joint_states", "sensor_msgs/msg/JointState", "{name: [a], position: [1.5]}"),
         ("/chatter", "std_msgs/msg/String", "{data: hi}"),
     ):
-        out = subprocess.run(armctl("topic", "pub", "-r", "50", "-t", "20", topic, type_name,
-                                    values), env=dds_env, capture_output=True, timeout=30)
+        out = subprocess.run(
+            armctl("topic", "pub", "-r", "50", "-t", "20", topic, type_name, values),
+            env=dds_env,
+            capture_output=True,
+            timeout=30,
+        )
         assert out.returncode == 0, out.stderr
     time.sleep(0.5)
     rec.signal(2)  # SIGINT: the bag is closed cleanly
     assert rec.wait(timeout=10) == 0
 
-    rec2 = spawn(armctl("bag", "record", "-o", str(second), "/joint_states", "/chatter",
-                        "--type", "/joint_states:sensor_msgs/msg/JointState",
-                        "--type", "/chatter:std_msgs/msg/String"))
+    rec2 = spawn(
+        armctl(
+            "bag",
+            "record",
+            "-o",
+            str(second),
+            "/joint_states",
+            "/chatter",
+            "--type",
+            "/joint_states:sensor_msgs/msg/JointState",
+            "--type",
+            "/chatter:std_msgs/msg/String",
+        )
+    )
     time.sleep(1.0)
-    play = subprocess.run(armctl("bag", "play", str(first), "--rate", "2",
-                                 "--wait-for-subscribers", "1"),
-                          env=dds_env, capture_output=True, text=True, timeout=30)
+    play = subprocess.run(
+        armctl("bag", "play", str(first), "--rate", "2", "--wait-for-subscribers", "1"),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert play.returncode == 0, play.stderr
     time.sleep(0.5)
     rec2.signal(2)
@@ -95,8 +124,9 @@ def test_record_play_record_equal_streams(
     one, two = stream(first), stream(second)
     assert len(one) == 40
     assert one == two  # same topics, order and bytes
-    info = subprocess.run(armctl("bag", "info", str(second)), env=dds_env, capture_output=True,
-                          text=True, timeout=30)
+    info = subprocess.run(
+        armctl("bag", "info", str(second)), env=dds_env, capture_output=True, text=True, timeout=30
+    )
     assert "Messages:          40" in info.stdout
     assert "Topic: /chatter | Type: std_msgs/msg/String | Count: 20" in info.stdout
 
@@ -107,8 +137,10 @@ def test_record_play_record_equal_streams(
         (["run", "arm_runtime", "nope"], "no executable 'nope' in package 'arm_runtime'"),
         (["run", "no_such_pkg", "x"], "package 'no_such_pkg' not found"),
         (["run", "arm_runtime", "armctl", "--ros-args", "--bogus"], "unknown --ros-args"),
-        (["run", "arm_runtime", "armctl", "--ros-args", "--params-file", "/nonexistent.yaml"],
-         "cannot read params file"),
+        (
+            ["run", "arm_runtime", "armctl", "--ros-args", "--params-file", "/nonexistent.yaml"],
+            "cannot read params file",
+        ),
         (["topic", "pub", "/x", "foo_msgs/msg/Nope", "{}"], "unknown message type"),
         (["topic", "pub", "/x", "std_msgs/msg/String", "{nope: 1}"], "has no field 'nope'"),
         (["topic", "echo", "/x", "bad/type/name/x"], "invalid type name"),
@@ -125,10 +157,16 @@ def test_cli_bad_input_exits_2(args: list[str], text: str, armctl: Any, dds_env:
 @pytest.mark.dds
 def test_topic_echo_once_and_list(spawn: Any, armctl: Any, dds_env: Any) -> None:
     spawn(armctl("topic", "pub", "-r", "20", "/chatter", "std_msgs/msg/String", "{data: hey}"))
-    echo = subprocess.run(armctl("topic", "echo", "--once", "/chatter"), env=dds_env,
-                          capture_output=True, text=True, timeout=30)
+    echo = subprocess.run(
+        armctl("topic", "echo", "--once", "/chatter"),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert echo.returncode == 0, echo.stderr
     assert echo.stdout == "data: hey\n---\n"
-    listing = subprocess.run(armctl("topic", "list", "-t"), env=dds_env, capture_output=True,
-                             text=True, timeout=30)
+    listing = subprocess.run(
+        armctl("topic", "list", "-t"), env=dds_env, capture_output=True, text=True, timeout=30
+    )
     assert "/chatter [std_msgs/msg/String]" in listing.stdout.splitlines()

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import array
+from typing import Any
 
 import numpy as np
 import pytest
-
 from arm_runtime import interfaces
 from arm_runtime.embedded.messages import (
     deserialize,
@@ -84,7 +84,7 @@ def test_ranges_and_sizes_raise_value_errors() -> None:
     with pytest.raises(FieldValueError, match="passive_joints"):
         req.passive_joints = np.array([300])
     with pytest.raises(AttributeError, match="no field 'bogus'"):
-        req.bogus = 1  # type: ignore[attr-defined]
+        req.bogus = 1
     with pytest.raises(TypeError, match="invalid arguments passed to constructor: bogus"):
         get_message("std_msgs/msg/String")(bogus=1)
 
@@ -106,7 +106,9 @@ def test_cdr_round_trip_and_rosbags_equality() -> None:
     back = deserialize(data, "arm_interfaces/srv/Controllability_Response")
     assert back == resp
     back.modal_reachability[0] = 1.0  # received arrays are writable, like rclpy's
-    ref = interfaces.typestore().deserialize_cdr(data, "arm_interfaces/srv/Controllability_Response")
+    ref: Any = interfaces.typestore().deserialize_cdr(
+        data, "arm_interfaces/srv/Controllability_Response"
+    )
     assert ref.message == "ok" and ref.linear_rank == 4
     assert get_service("std_srvs/srv/Trigger").Request.get_fields_and_field_types() == {
         "structure_needs_at_least_one_member": "uint8"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import signal
 import subprocess
@@ -25,13 +26,23 @@ def test_pub_sub_two_processes(spawn: Any, probe: Any) -> None:
     assert first["names"] == ["j1", "j2"]
 
 
-def test_service_and_client_two_processes(spawn: Any, probe: Any, armctl: Any, dds_env: Any) -> None:
+def test_service_and_client_two_processes(
+    spawn: Any, probe: Any, armctl: Any, dds_env: Any
+) -> None:
     server = spawn(probe("server"))
     server.read_json(want="ready")
     out = subprocess.run(
-        armctl("service", "call", "/set_state", "arm_interfaces/srv/SetState",
-               "{position: [1.0, 2.0], velocity: [0.5, 0.5]}"),
-        env=dds_env, capture_output=True, text=True, timeout=30,
+        armctl(
+            "service",
+            "call",
+            "/set_state",
+            "arm_interfaces/srv/SetState",
+            "{position: [1.0, 2.0], velocity: [0.5, 0.5]}",
+        ),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
     )
     assert out.returncode == 0, out.stderr
     assert "success=True" in out.stdout
@@ -46,8 +57,19 @@ def test_parameters_from_cli_and_yaml(tmp_path: Path, spawn: Any, probe: Any) ->
         "    limits:\n      effort: 2.5\n"
         "other_node:\n  ros__parameters:\n    steps: 99\n"
     )
-    proc = spawn(probe("params", "--params-file", str(params), "-p", "label:=from_cli",
-                       "-r", "__ns:=/arm", "-r", "joint_states:=/sim/joint_states"))
+    proc = spawn(
+        probe(
+            "params",
+            "--params-file",
+            str(params),
+            "-p",
+            "label:=from_cli",
+            "-r",
+            "__ns:=/arm",
+            "-r",
+            "joint_states:=/sim/joint_states",
+        )
+    )
     got = proc.read_json(want="gain")
     assert got == {
         "name": "/arm/probe",
@@ -78,8 +100,21 @@ def test_sim_time_from_clock(spawn: Any, probe: Any, armctl: Any) -> None:
     assert node.read_json(want="ready")["use_sim_time"] is True
     # Before /clock, ROS time is 0 and the 0.5 s timer cannot fire; the first /clock message
     # (sim time 100 s) makes it due, and the tick reads the time from /clock, not the wall.
-    spawn(armctl("topic", "pub", "-r", "20", "-t", "60", "/clock", "rosgraph_msgs/msg/Clock",
-                 "{clock: {sec: 100}}", "--qos-reliability", "best_effort"))
+    spawn(
+        armctl(
+            "topic",
+            "pub",
+            "-r",
+            "20",
+            "-t",
+            "60",
+            "/clock",
+            "rosgraph_msgs/msg/Clock",
+            "{clock: {sec: 100}}",
+            "--qos-reliability",
+            "best_effort",
+        )
+    )
     assert node.read_json(want="ros_ns", timeout=20)["ros_ns"] == 100_000_000_000
 
 
@@ -109,7 +144,7 @@ def test_sim_time_timer_advances_with_clock(spawn: Any, probe: Any, dds_env: Any
         clock.wait()
     # Sim time goes 0.1 s .. 4.0 s in 0.1 s steps over ~0.8 s of wall time: a 0.5 s timer
     # fires on sim time, so at least 6 ticks whose stamps step by 0.5 s of sim time.
-    steps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    steps = [b - a for a, b in itertools.pairwise(times)]
     assert all(s == 500_000_000 for s in steps[1:]), times
 
 

@@ -1,5 +1,7 @@
 """Bytes on the wire equal rosbags' CDR; interop with hand-written cyclonedds IdlStructs."""
 
+# mypy: disable-error-code="type-arg,arg-type"
+# (cyclonedds' IdlStruct annotations are not typing generics.)
 # No "from __future__ import annotations": cyclonedds resolves IdlStruct annotations at run time.
 import time
 from collections.abc import Callable, Iterator
@@ -8,6 +10,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from arm_runtime import interfaces
+from arm_runtime.embedded import api
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
@@ -17,9 +21,6 @@ from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
-
-from arm_runtime import interfaces
-from arm_runtime.embedded import api
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]
 ANY_STATE = 3 | 12 | 112
@@ -53,7 +54,10 @@ class JointState_(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
 
 
 @dataclass
-class SetState_Request_(IdlStruct, typename="arm_interfaces::srv::dds_::SetState_Request_"):
+class SetState_Request_(  # noqa: N801 - the DDS name
+    IdlStruct,
+    typename="arm_interfaces::srv::dds_::SetState_Request_",
+):
     client_guid: uint64
     sequence_number: int64
     position: sequence[float64]
@@ -61,7 +65,10 @@ class SetState_Request_(IdlStruct, typename="arm_interfaces::srv::dds_::SetState
 
 
 @dataclass
-class SetState_Response_(IdlStruct, typename="arm_interfaces::srv::dds_::SetState_Response_"):
+class SetState_Response_(  # noqa: N801 - the DDS name
+    IdlStruct,
+    typename="arm_interfaces::srv::dds_::SetState_Response_",
+):
     client_guid: uint64
     sequence_number: int64
     success: bool
@@ -154,8 +161,10 @@ def test_topic_bytes_equal_rosbags_cdr(ctx: Any, raw_dp: DomainParticipant) -> N
         publisher = node.create_publisher(cls, topic, 10)
         # A plain cyclonedds reader: the DDS topic and type names are ROS 2's.
         dds_topic = Topic(raw_dp, "rt" + topic, idl_struct(type_name))
-        assert dds_topic.typename == type_name.replace("/", "::").replace(
-            "::msg::", "::msg::dds_::") + "_"
+        assert (
+            dds_topic.typename
+            == type_name.replace("/", "::").replace("::msg::", "::msg::dds_::") + "_"
+        )
         reader: DataReader[Any] = DataReader(raw_dp, dds_topic, qos=RELIABLE)
         publisher.wait_for_subscribers(1, 5.0)
         publisher.publish(ours)
@@ -224,20 +233,39 @@ def test_service_bytes_and_header(ctx: Any, raw_dp: DomainParticipant) -> None:
 
     # 1. Our client's request as seen by a plain cyclonedds reader.
     for srv, name, req, ref_fields in (
-        (SetState, "/sim/set_state", SetState.Request(position=[0.5], velocity=[1.0, 2.0]),
-         {"position": np.array([0.5]), "velocity": np.array([1.0, 2.0])}),
-        (Ctl, "/arm_analysis/controllability",
-         Ctl.Request(model="acrobot", passive_joints=[1], gravity=True, configuration=[0.1, 0.2],
-                     tests=["linear", "stlc"]),
-         {"model": "acrobot", "passive_joints": np.array([1], dtype=np.uint8), "gravity": True,
-          "configuration": np.array([0.1, 0.2]), "tests": ["linear", "stlc"]}),
+        (
+            SetState,
+            "/sim/set_state",
+            SetState.Request(position=[0.5], velocity=[1.0, 2.0]),
+            {"position": np.array([0.5]), "velocity": np.array([1.0, 2.0])},
+        ),
+        (
+            Ctl,
+            "/arm_analysis/controllability",
+            Ctl.Request(
+                model="acrobot",
+                passive_joints=[1],
+                gravity=True,
+                configuration=[0.1, 0.2],
+                tests=["linear", "stlc"],
+            ),
+            {
+                "model": "acrobot",
+                "passive_joints": np.array([1], dtype=np.uint8),
+                "gravity": True,
+                "configuration": np.array([0.1, 0.2]),
+                "tests": ["linear", "stlc"],
+            },
+        ),
     ):
         client = node.create_client(srv, name)
         from arm_runtime.embedded.dds import idl_struct
 
         type_name = srv._type_name + "_Request"
         topic = Topic(raw_dp, f"rq{name}Request", idl_struct(type_name, True))
-        assert topic.typename == type_name.replace("/srv/", "::srv::dds_::").replace("/", "::") + "_"
+        assert (
+            topic.typename == type_name.replace("/srv/", "::srv::dds_::").replace("/", "::") + "_"
+        )
         reader: DataReader[Any] = DataReader(raw_dp, topic, qos=RELIABLE)
         deadline = time.monotonic() + 5
         while not client._writer.matched_count():
@@ -284,5 +312,5 @@ def test_request_example_from_notes(ctx: Any) -> None:
     body = b"\x00\x01\x00\x00" + (2).to_bytes(8, "little") + (3).to_bytes(8, "little")
     framed = _join_request(0x1122334455667788, 1, body)
     assert framed.hex() == (
-        "00010000" "8877665544332211" "0100000000000000" "0200000000000000" "0300000000000000"
+        "000100008877665544332211010000000000000002000000000000000300000000000000"
     )

@@ -197,7 +197,9 @@ def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _collect_nodes(data: dict[Any, Any], prefix: str, out: dict[str, dict[str, Any]], src: str) -> None:
+def _collect_nodes(
+    data: dict[Any, Any], prefix: str, out: dict[str, dict[str, Any]], src: str
+) -> None:
     for key, value in data.items():
         key = str(key)
         if key == "ros__parameters":

@@ -157,7 +157,7 @@ def init(
     domain_id: int | None = None,
     signal_handler_options: Any = None,
 ) -> None:
-    """``rclpy.init``: parse ``--ros-args`` of ``args`` (default ``sys.argv``), create the participant."""
+    """``rclpy.init``: parse the ``--ros-args`` of ``args`` (``sys.argv``), create participant."""
     ctx = context or _default_context
     ctx.init(args, domain_id=domain_id)
     _all_contexts.add(ctx)

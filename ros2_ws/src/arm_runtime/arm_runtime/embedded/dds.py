@@ -9,6 +9,7 @@ information; they are final, keyless and XCDR1 like rmw_cyclonedds_cpp's types.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 from functools import cache
@@ -65,7 +66,8 @@ def _idl_base(base: str, bound: int) -> Any:
     from cyclonedds.idl import types as t
 
     if base == "string":
-        return t.bounded_str[bound] if bound else str
+        bounded: Any = t.bounded_str  # cyclonedds' annotations are not typing generics
+        return bounded[bound] if bound else str
     mapping = {
         "bool": bool,
         "byte": t.byte,
@@ -94,13 +96,15 @@ def _idl_field(desc: Any) -> Any:
         return idl_struct(detail)
     sub, length = detail
     inner = _idl_field(sub)
+    array: Any = t.array
+    sequence: Any = t.sequence
     if kind == Nodetype.ARRAY:
-        return t.array[inner, length]
-    return t.sequence[inner, length] if length else t.sequence[inner]
+        return array[inner, length]
+    return sequence[inner, length] if length else sequence[inner]
 
 
 def dds_type_name(type_name: str) -> str:
-    """``pkg/msg/Name`` -> ``pkg::msg::dds_::Name_`` (services: ``pkg::srv::dds_::Name_Request_``)."""
+    """``pkg/msg/Name`` -> ``pkg::msg::dds_::Name_`` (also ``pkg/srv/X_Request``)."""
     pkg, kind, name = type_name.split("/")
     return f"{pkg}::{kind}::dds_::{name}_"
 
@@ -202,6 +206,13 @@ class RawWriter:
 
             raise DDSException(ret, "while writing a sample")
 
+    def wait_for_acks(self, timeout_s: float) -> bool:
+        """Whether every reliable reader acknowledged all samples within ``timeout_s``."""
+        try:
+            return bool(self._writer.wait_for_acks(int(timeout_s * 1e9)))
+        except Exception:  # timeout is reported as an exception by cyclonedds-python
+            return False
+
     @property
     def instance_handle(self) -> int:
         """The writer's 64-bit instance handle as unsigned (rmw_cyclonedds's ``pubiid``)."""
@@ -220,9 +231,11 @@ class RawWriter:
         out: list[DcpsEndpoint] = []
         for handle in self._writer.get_matched_subscriptions():
             try:
-                out.append(self._writer.get_matched_subscription_data(handle))
-            except Exception:
+                data = self._writer.get_matched_subscription_data(handle)
+            except Exception:  # the reader left between the two calls
                 continue
+            if data is not None:
+                out.append(data)
         return out
 
     def close(self) -> None:
@@ -275,9 +288,8 @@ class RawReader:
             return None
 
     def close(self) -> None:
-        try:
+        # The waitset may already be gone at interpreter teardown.
+        with contextlib.suppress(Exception):
             self._participant.waitset.detach(self._condition)
-        except Exception:
-            pass
         delete_entity(self._condition)
         delete_entity(self._reader)

@@ -191,12 +191,16 @@ class Executor:
         self._check_external_shutdown()
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        deadline = None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
+        deadline = (
+            None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
+        )
         self._spin_some(deadline, until=None)
 
     def spin_until_future_complete(self, future: Future, timeout_sec: float | None = None) -> None:
         future.add_done_callback(lambda _f: self.wake())
-        deadline = None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
+        deadline = (
+            None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
+        )
         while not future.done() and self._context.ok() and not self._is_shutdown:
             if deadline is not None and time.monotonic() >= deadline:
                 return
@@ -248,7 +252,7 @@ class Executor:
         participant.wait(max(0, wait_ns))
 
     def _next_timer_wait_ns(self) -> int:
-        """Nanoseconds until the earliest wall-clock timer, -1 if none (sim-time timers wake by /clock)."""
+        """Nanoseconds to the earliest wall-clock timer; -1 if none (sim time wakes by /clock)."""
         best = -1
         for node in self.get_nodes():
             for timer in node._timers:
@@ -318,7 +322,9 @@ class MultiThreadedExecutor(Executor):
 
     def _wait(self, wait_ns: int) -> None:
         # With a busy group the read condition stays triggered; do not spin on it.
-        if any(not e.callback_group.can_execute() for n in self.get_nodes() for e in n._waitables()):
+        if any(
+            not e.callback_group.can_execute() for n in self.get_nodes() for e in n._waitables()
+        ):
             time.sleep(min(wait_ns, 1_000_000) / 1e9)
             return
         super()._wait(wait_ns)
@@ -354,7 +360,9 @@ def spin(node: Node, executor: Executor | None = None) -> None:
     _with_node(node, executor, lambda e: e.spin())
 
 
-def spin_once(node: Node, *, executor: Executor | None = None, timeout_sec: float | None = None) -> None:
+def spin_once(
+    node: Node, *, executor: Executor | None = None, timeout_sec: float | None = None
+) -> None:
     """``rclpy.spin_once``."""
     _with_node(node, executor, lambda e: e.spin_once(timeout_sec=timeout_sec))
 

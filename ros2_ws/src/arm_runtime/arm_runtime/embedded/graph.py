@@ -29,7 +29,9 @@ DISCOVERY_TYPE = "rmw_dds_common/msg/ParticipantEntitiesInfo"
 _WRITER_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_READER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 _writers: weakref.WeakKeyDictionary[Context, RawWriter] = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
 
@@ -113,9 +115,15 @@ def endpoints(context: Context) -> list[Endpoint]:
 
     out = []
     participant = context.participant
-    for which, is_writer in ((BuiltinTopicDcpsPublication, True), (BuiltinTopicDcpsSubscription, False)):
+    for which, is_writer in (
+        (BuiltinTopicDcpsPublication, True),
+        (BuiltinTopicDcpsSubscription, False),
+    ):
         for sample in _builtin_samples(participant, which):
-            if getattr(sample, "sample_info", None) is not None and not sample.sample_info.valid_data:
+            if (
+                getattr(sample, "sample_info", None) is not None
+                and not sample.sample_info.valid_data
+            ):
                 continue
             topic = getattr(sample, "topic_name", None)
             if not topic:

@@ -79,7 +79,7 @@ class RcutilsLogger:
         return severity >= _effective(self.name)
 
     def log(self, message: Any, severity: LoggingSeverity | int, **kwargs: Any) -> bool:
-        """Log at ``severity``; supports rclpy's ``once``, ``skip_first``, ``throttle_duration_sec``."""
+        """Log at ``severity`` (rclpy's ``once``, ``skip_first``, ``throttle_duration_sec``)."""
         severity = LoggingSeverity(severity)
         if not self.is_enabled_for(severity):
             return False

@@ -208,7 +208,9 @@ def _check_string(field: str, bound: int) -> Validator:
 
 def _size_error(field: str, count: int, length: int, bounded: bool) -> FieldValueError:
     if bounded:
-        return FieldValueError(f"The '{field}' field must have at most {length} elements, got {count}")
+        return FieldValueError(
+            f"The '{field}' field must have at most {length} elements, got {count}"
+        )
     return FieldValueError(f"The '{field}' field must have exactly {length} elements, got {count}")
 
 
@@ -491,7 +493,9 @@ def deserialize(data: bytes | bytearray | memoryview, type_name: str) -> Any:
     try:
         return registry().store.deserialize_cdr(buf, type_name)
     except (SerdeError, IndexError, ValueError, TypeError) as exc:
-        raise SerializationError(f"malformed {type_name} sample ({len(data)} bytes): {exc}") from exc
+        raise SerializationError(
+            f"malformed {type_name} sample ({len(data)} bytes): {exc}"
+        ) from exc
 
 
 def iter_fields(msg: Message) -> Iterator[tuple[str, Any]]:

@@ -143,6 +143,10 @@ class Publisher:
             time.sleep(0.005)
         return True
 
+    def wait_for_acks(self, timeout_sec: float = 2.0) -> bool:
+        """Embedded extra: block until reliable readers acknowledged everything written."""
+        return self._writer.wait_for_acks(timeout_sec)
+
     def destroy(self) -> None:
         self._writer.close()
         self._node._forget(self)
@@ -229,7 +233,7 @@ class Timer(_Entity):
     ) -> None:
         if period_sec < 0:
             raise ValueError(f"timer period must be non-negative, got {period_sec}")
-        self.timer_period_ns = int(round(period_sec * 1e9))
+        self.timer_period_ns = round(period_sec * 1e9)
         self.callback = callback
         self.callback_group = group
         self.clock = clock
@@ -776,13 +780,14 @@ class Node:
         if self._destroyed:
             return True
         self._destroyed = True
-        for entity in [
+        entities: list[Any] = [
             *self._publishers,
             *self._subscriptions,
             *self._timers,
             *self._services,
             *self._clients,
-        ]:
+        ]
+        for entity in entities:
             entity.destroy()
         self._waitable_list = []
         if self.executor is not None:
@@ -813,11 +818,7 @@ class Node:
             expected = declared_type or (
                 ParameterType.from_parameter_value(value) if value is not None else None
             )
-            if (
-                expected is not None
-                and not dynamic
-                and not expected.check(override)
-            ):
+            if expected is not None and not dynamic and not expected.check(override):
                 raise InvalidParameterTypeException(
                     f"parameter {name!r} of node {self.get_fully_qualified_name()} is declared as "
                     f"{expected.name} but was given {override!r} "

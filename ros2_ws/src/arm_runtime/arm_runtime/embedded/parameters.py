@@ -133,9 +133,10 @@ class Parameter:
         return cls(msg.name, value=parameter_value_to_python(msg.value))
 
     def __eq__(self, other: object) -> bool:
-        return (
-            isinstance(other, Parameter)
-            and (self._name, self._type, self._value) == (other._name, other._type, other._value)
+        return isinstance(other, Parameter) and (self._name, self._type, self._value) == (
+            other._name,
+            other._type,
+            other._value,
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -145,7 +146,7 @@ class Parameter:
 
 
 def parameter_value_to_python(msg: Any) -> Any:
-    """Python value of a ``ParameterValue`` message (``rclpy.parameter.parameter_value_to_python``)."""
+    """Python value of a ``ParameterValue`` (``rclpy.parameter.parameter_value_to_python``)."""
     kind = ParameterType(msg.type)
     if kind == ParameterType.NOT_SET:
         return None
@@ -161,4 +162,3 @@ class SetParametersResult:
 
     successful: bool
     reason: str = ""
-

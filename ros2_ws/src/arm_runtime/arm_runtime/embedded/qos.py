@@ -88,7 +88,9 @@ class QoSProfile:
         self.depth = depth
         self.reliability = ReliabilityPolicy(kwargs.get("reliability", ReliabilityPolicy.RELIABLE))
         self.durability = DurabilityPolicy(kwargs.get("durability", DurabilityPolicy.VOLATILE))
-        self.liveliness = LivelinessPolicy(kwargs.get("liveliness", LivelinessPolicy.SYSTEM_DEFAULT))
+        self.liveliness = LivelinessPolicy(
+            kwargs.get("liveliness", LivelinessPolicy.SYSTEM_DEFAULT)
+        )
         self.deadline: Duration = kwargs.get("deadline", Duration())
         self.lifespan: Duration = kwargs.get("lifespan", Duration())
         self.liveliness_lease_duration: Duration = kwargs.get(

@@ -20,7 +20,11 @@ def _coerce(desc: Any, value: Any, where: str) -> Any:
     kind, detail = desc
     if kind == Nodetype.BASE:
         base = detail[0]
-        if base in ("float32", "float64") and isinstance(value, int) and not isinstance(value, bool):
+        if (
+            base in ("float32", "float64")
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
             return float(value)
         return value
     if kind == Nodetype.NAME:

@@ -79,9 +79,7 @@ def publisher_profiles(node: Any, topic: str) -> list[QoSProfile]:
 
 def adaptive_qos(profiles: list[QoSProfile], depth: int = 10) -> QoSProfile:
     """ros2 echo/rosbag2's choice: reliable / transient-local only if every publisher is."""
-    reliable = bool(profiles) and all(
-        p.reliability == ReliabilityPolicy.RELIABLE for p in profiles
-    )
+    reliable = bool(profiles) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
     transient = bool(profiles) and all(
         p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles
     )

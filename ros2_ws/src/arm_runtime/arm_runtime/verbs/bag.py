@@ -115,10 +115,7 @@ def _play(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
         for pub in publishers.values():
-            try:
-                pub._writer._writer.wait_for_acks(2_000_000_000)
-            except Exception:  # noqa: BLE001 - best effort writers
-                pass
+            pub.wait_for_acks(2.0)  # reliable readers get the tail before we leave
     return 0
 
 
@@ -195,7 +192,10 @@ def register(sub: SubParsers) -> None:
     p.add_argument("-s", "--storage", choices=["mcap", "sqlite3"], default="mcap")
     p.add_argument("-d", "--max-duration", type=float, default=None, help="stop after (s)")
     p.add_argument(
-        "--type", action="append", metavar="TOPIC:TYPE", help="subscribe without waiting for "
+        "--type",
+        action="append",
+        metavar="TOPIC:TYPE",
+        help="subscribe without waiting for "
         "discovery (embedded extra), e.g. /joint_states:sensor_msgs/msg/JointState",
     )
     p.set_defaults(func=_record)
@@ -205,13 +205,20 @@ def register(sub: SubParsers) -> None:
     p.add_argument("-r", "--rate", type=float, default=1.0)
     p.add_argument("-l", "--loop", action="store_true")
     p.add_argument(
-        "--clock", type=float, nargs="?", const=40.0, default=0.0,
+        "--clock",
+        type=float,
+        nargs="?",
+        const=40.0,
+        default=0.0,
         help="publish /clock at this rate (Hz; 40 if no value)",
     )
     p.add_argument("--topics", nargs="+", default=None)
     p.add_argument("-d", "--delay", type=float, default=0.0, help="seconds before playing")
     p.add_argument(
-        "--wait-for-subscribers", type=int, default=0, metavar="N",
+        "--wait-for-subscribers",
+        type=int,
+        default=0,
+        metavar="N",
         help="wait (<= 5 s) until each topic has N subscribers (embedded extra)",
     )
     p.set_defaults(func=_play)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import itertools
 import math
 import sys
 import time
@@ -76,10 +78,8 @@ def _echo(args: argparse.Namespace) -> int:
                 node.context.request_shutdown()
 
         node.create_subscription(get_message(type_name), args.topic, on_data, qos, raw=True)
-        try:
+        with contextlib.suppress(KeyboardInterrupt):
             spin_for(node, math.inf if args.duration is None else args.duration)
-        except KeyboardInterrupt:
-            pass
     return 0 if count["n"] or not args.once else EXIT_NOT_FOUND
 
 
@@ -105,7 +105,7 @@ def _hz(args: argparse.Namespace) -> int:
                 if len(stamps) < 2:
                     print("no new messages")
                     continue
-                gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+                gaps = [b - a for a, b in itertools.pairwise(stamps)]
                 mean = sum(gaps) / len(gaps)
                 std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
                 print(
@@ -151,15 +151,8 @@ def _pub(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
         # Let reliable readers acknowledge before the writer goes away.
-        _wait_for_acks(publisher, 2.0)
+        publisher.wait_for_acks(2.0)
     return 0
-
-
-def _wait_for_acks(publisher: Any, timeout_s: float) -> None:
-    try:
-        publisher._writer._writer.wait_for_acks(int(timeout_s * 1e9))
-    except Exception:  # noqa: BLE001 - best effort writers have nothing to wait for
-        time.sleep(0.05)
 
 
 def _add_qos_args(parser: argparse.ArgumentParser, default_reliability: str | None) -> None:
