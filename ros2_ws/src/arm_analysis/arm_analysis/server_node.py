@@ -1,0 +1,78 @@
+"""``controllability_server``: ``/arm_analysis/controllability`` (arm_interfaces/Controllability).
+
+``ros2 run arm_analysis controllability_server``; parameter ``model`` (preset or YAML path)
+answers requests whose ``model`` is empty. Each request is answered by
+:func:`arm_analysis.report.answer_query`, whose report maps 1:1 to the response fields; the
+models and the symbolic work are cached there, and whole answers are cached here by request.
+A bad request (unknown model, out-of-range joint, malformed configuration, unknown test)
+gets ``success: false`` and the error in ``message``; the node never dies of a request.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+from arm_runtime import rclpy_api as rclpy
+
+from arm_analysis.report import answer_query, error_response_fields
+
+Controllability = rclpy.get_service("arm_interfaces/srv/Controllability")
+ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
+
+_CACHE_SIZE = 128
+Key = tuple[str, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
+
+
+class ControllabilityServer(rclpy.Node):  # type: ignore[misc]
+    def __init__(self) -> None:
+        super().__init__("controllability_server")
+        descriptor = ParameterDescriptor(
+            description="model used when a request's model is empty (preset or YAML path)")
+        self.model = str(self.declare_parameter("model", "lai2011_table1", descriptor).value)
+        self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
+        self.create_service(Controllability, "/arm_analysis/controllability", self._on_request)
+        self.get_logger().info(f"serving /arm_analysis/controllability (model {self.model})")
+
+    def _answer(self, request: Any) -> dict[str, Any]:
+        key: Key = (request.model or self.model,
+                    tuple(int(j) for j in request.passive_joints), bool(request.gravity),
+                    tuple(float(v) for v in request.configuration),
+                    tuple(str(t) for t in request.tests))
+        cached = self._answers.get(key)
+        if cached is not None:
+            self._answers.move_to_end(key)
+            return cached
+        report = answer_query(key[0], list(key[1]), key[2], list(key[3]), list(key[4]))
+        fields = report.to_response_fields()
+        self._answers[key] = fields
+        if len(self._answers) > _CACHE_SIZE:
+            self._answers.popitem(last=False)
+        return fields
+
+    def _on_request(self, request: Any, response: Any) -> Any:
+        try:
+            fields = self._answer(request)
+        except Exception as exc:  # noqa: BLE001 - any failure is an answer, never a crash
+            self.get_logger().warning(f"request failed: {exc}")
+            fields = error_response_fields(exc)
+        for name, value in fields.items():
+            setattr(response, name, value)
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = ControllabilityServer()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Bringup of the arm graph: parameters, URDF, the graph description and its two launchers."""

@@ -1,0 +1,166 @@
+"""``armctl launch <pkg> <graph>``: the embedded launcher of a graph of :mod:`arm_bringup.graph`.
+
+Each node runs as its own process (``armctl run``'s resolution, own process group, logs in
+``OUT/logs/<node>.log``) with the graph's parameters file plus ``--set NODE.PARAM=VALUE``
+overrides. The run ends when the recorder stops (balance held for ``--hold`` s or
+``max_sim_time``), when ``--timeout`` s of wall time pass, on Ctrl-C, or when a node dies;
+then ``OUT/summary.json`` (``armctl episode``'s bag keys) and PNG plots are made from the bag.
+Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+from arm_model import ArmModel
+from arm_runtime.embedded.dds import ensure_dds_config
+from arm_runtime.launch import ProcessGroup, node_command
+
+from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
+from arm_bringup.report import HEADLINE, report
+
+
+def _overrides(items: list[str] | None, graph: tuple[NodeSpec, ...]) -> dict[str, list[str]]:
+    names = {spec.name for spec in graph}
+    out: dict[str, list[str]] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        node, dot, param = key.partition(".")
+        if not sep or not dot or not param:
+            raise ValueError(f"--set takes NODE.PARAM=VALUE (got {item!r})")
+        if node not in names:
+            raise ValueError(f"--set {item!r}: unknown node {node!r}; nodes: {sorted(names)}")
+        out.setdefault(node, []).append(f"{param}:={value}")
+    return out
+
+
+def _node_params(path: Path, node: str, extra: list[str]) -> dict[str, Any]:
+    """The node's parameters as the launch gives them (file section, then --set)."""
+    data = yaml.safe_load(path.read_text()) or {}
+    params = dict((data.get(node) or {}).get("ros__parameters") or {})
+    for assignment in extra:
+        name, _, value = assignment.partition(":=")
+        target = params
+        *parents, leaf = name.split(".")
+        for parent in parents:
+            target = target.setdefault(parent, {})
+        target[leaf] = yaml.safe_load(value)
+    return params
+
+
+def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
+              sets: list[str] | None = None, plots: bool = True) -> int:
+    if package != PACKAGE or graph_name not in GRAPHS:
+        raise ValueError(f"no graph {graph_name!r} in package {package!r}; known: "
+                         f"{[f'{PACKAGE} {g}' for g in GRAPHS]}")
+    if not (timeout_s > 0):
+        raise ValueError(f"--timeout must be > 0 s (got {timeout_s})")
+    if hold_s is not None and not (hold_s >= 0):
+        raise ValueError(f"--hold must be >= 0 s (got {hold_s})")
+    graph = GRAPHS[graph_name]
+    out = Path(out)
+    bag_dir = out / "bag"
+    if bag_dir.exists():
+        raise ValueError(f"output bag {str(bag_dir)!r} already exists: choose a new --out")
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    params = params_file(graph_name)
+    extra = _overrides(sets, graph)
+    recorder = next(spec for spec in graph if spec.ends_run)
+    extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
+    if hold_s is not None:
+        extra[recorder.name].append(f"hold_s:={hold_s}")
+    env = dict(os.environ)
+    env["CYCLONEDDS_URI"] = ensure_dds_config()   # the shipped loopback config unless set
+    env.setdefault("PYTHONUNBUFFERED", "1")
+
+    logs: list[Any] = []
+    started = time.monotonic()
+    outcome = "timeout"
+    with ProcessGroup(env) as group:
+        for spec in graph:
+            log = open(out / "logs" / f"{spec.name}.log", "w")  # noqa: SIM115 - closed below
+            logs.append(log)
+            argv = node_command(spec.package, spec.executable,
+                                ["--ros-args", "-r", f"__node:={spec.name}",
+                                 "--params-file", str(params),
+                                 *[a for p in extra.get(spec.name, []) for a in ("-p", p)]])
+            group.start(spec.name, argv, stdout=log, stderr=log)
+        print(f"armctl launch: started {[s.name for s in graph]} (logs in {out / 'logs'})",
+              flush=True)
+        try:
+            first = group.wait_any(timeout_s)
+            if first is None:
+                outcome = "timeout"
+            elif first == recorder.name:
+                outcome = "recorder finished"
+            else:
+                outcome = f"node {first!r} exited with code {group.returncodes()[first]}"
+        except KeyboardInterrupt:
+            outcome = "interrupted"
+        if recorder.name in group.running():
+            # The recorder first, so it writes what it holds before the others go away.
+            proc = group._procs[recorder.name]  # noqa: SLF001
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(10.0)
+            except Exception:  # noqa: BLE001 - stop_all escalates
+                pass
+    for log in logs:
+        log.close()
+    wall = time.monotonic() - started
+    print(f"armctl launch: {outcome} after {wall:.1f} s", flush=True)
+    if not (bag_dir / "metadata.yaml").exists():
+        print(f"armctl launch: no bag was written; see {out / 'logs'}", flush=True)
+        return 1
+    sim = _node_params(params, "sim_node", extra.get("sim_node", []))
+    ctrl = _node_params(params, "swingup", extra.get("swingup", []))
+    model = ArmModel.from_source(str(sim.get("model", "lai2011_table1")))
+    limits = sim.get("torque_limits") or None
+    summary, pngs = report(bag_dir, out, model, torque_limits=limits, plots=plots)
+    name = str(ctrl.get("controller", "lai2011"))
+    summary.update({
+        "x0": sim.get("initial_state"), "model": model.params.name,
+        "plant": {"torque_limits": limits, "noise_position": sim.get("noise_position", 0.0),
+                  "noise_velocity": sim.get("noise_velocity", 0.0), "seed": sim.get("seed", 0)},
+        "controller": name, "parameters": ctrl.get(name, {}),
+        "controller_torque_limits": ctrl.get("torque_limits") or None,
+        "dt": float(sim.get("dt") or 1.0 / float(sim.get("rate_hz", 1000.0))),
+        "control_dt": 1.0 / float(sim.get("rate_hz", 1000.0)),
+        "diverged_at": None, "wall_time_s": wall,
+        "real_time_factor": summary["duration_s"] / max(wall, 1e-9),
+        "lockstep": bool(sim.get("lockstep", False)), "outcome": outcome,
+    })
+    from arm_controller.episode import write_json
+
+    write_json(out / "summary.json", summary)
+    print(json.dumps({k: summary.get(k) for k in HEADLINE}, indent=1, default=str))
+    print(f"wrote {out / 'summary.json'}, {bag_dir} and {len(pngs)} plots", flush=True)
+    return 0 if summary["balanced"] else 1
+
+
+def register_launch(sub: Any) -> None:
+    parser = sub.add_parser("launch", help="launch a graph of nodes, each its own process "
+                            "(like ros2 launch)")
+    parser.add_argument("package")
+    parser.add_argument("graph", help="graph name, e.g. swingup")
+    parser.add_argument("--out", type=Path, default=Path("out/launch"),
+                        help="output directory: bag/, summary.json, plots, logs/")
+    parser.add_argument("--timeout", type=float, default=300.0, help="wall s (default 300)")
+    parser.add_argument("--hold", type=float, default=None,
+                        help="stop once balance was held this many sim s (default: params file)")
+    parser.add_argument("--set", dest="sets", action="append", metavar="NODE.PARAM=VALUE",
+                        help="override one node parameter (repeatable)")
+    parser.add_argument("--no-plots", action="store_true")
+
+    def run(args: argparse.Namespace) -> int:
+        return run_graph(args.package, args.graph, args.out, args.timeout, args.hold,
+                         args.sets, plots=not args.no_plots)
+
+    parser.set_defaults(func=run)

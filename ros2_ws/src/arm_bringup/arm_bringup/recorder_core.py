@@ -1,0 +1,143 @@
+"""Deterministic ordering of recorded messages (no ROS): what ``graph_recorder`` writes when.
+
+A recorder that stamps messages with their arrival (wall) time writes a different bag every
+run. This one stamps each message with the sim time it belongs to and writes in
+(stamp, topic rank, arrival order per topic) order, so a lockstep run gives the same bag:
+
+* ``/joint_states`` and ``/arm_controller/status``: their header stamp; ``/clock``: its value
+  (all three read straight from the CDR bytes: the stamp is the first field after the 4-byte
+  encapsulation header, two little-endian 32-bit ints);
+* ``/effort_controller/commands`` (no header): with ``pair_commands`` the stamp of the oldest
+  state not yet answered (lockstep answers every state exactly once), else the newest state's.
+
+Messages are held back until the newest state is ``margin_s`` of sim time past them (callbacks
+of different topics may be taken in any order), then written in order. ``StopRule`` ends a
+recording deterministically: balance held for ``hold_s``, or ``max_sim_time`` reached.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import struct
+from collections import deque
+from dataclasses import dataclass, field
+
+JOINT_STATES = "/joint_states"
+COMMANDS = "/effort_controller/commands"
+STATUS = "/arm_controller/status"
+CLOCK = "/clock"
+TOPICS = {  # topic: (type, rank in the write order of equal stamps)
+    CLOCK: ("rosgraph_msgs/msg/Clock", 0),
+    JOINT_STATES: ("sensor_msgs/msg/JointState", 1),
+    COMMANDS: ("std_msgs/msg/Float64MultiArray", 2),
+    STATUS: ("arm_interfaces/msg/ControllerStatus", 3),
+}
+_STAMP = struct.Struct("<iI")
+
+
+def leading_stamp_ns(data: bytes) -> int:
+    """builtin_interfaces/Time at the start of a CDR message (Header or Clock first)."""
+    if len(data) < 12:
+        raise ValueError(f"a stamped message needs >= 12 bytes of CDR (got {len(data)})")
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def status_mode(data: bytes) -> str:
+    """The ``mode`` field of a ControllerStatus in CDR (header, controller, mode)."""
+    off = 12
+    (frame_len,) = struct.unpack_from("<I", data, off)
+    off += 4 + frame_len
+    off = (off - 4 + 3) // 4 * 4 + 4          # align 4 from the start of the body
+    (ctrl_len,) = struct.unpack_from("<I", data, off)
+    off += 4 + ctrl_len
+    off = (off - 4 + 3) // 4 * 4 + 4
+    (mode_len,) = struct.unpack_from("<I", data, off)
+    return data[off + 4:off + 4 + mode_len - 1].decode()
+
+
+@dataclass
+class StopRule:
+    """When a recording is complete: balance held ``hold_s`` or sim time ``max_sim_time``."""
+
+    hold_s: float = 0.0          # 0 = never stop on balance
+    max_sim_time: float = 0.0    # 0 = no limit
+    balance_since: int | None = None
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("hold_s", "max_sim_time"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0 s (got {value})")
+
+    def status(self, t_ns: int, mode: str) -> None:
+        if mode != "balance":
+            self.balance_since = None
+        elif self.balance_since is None:
+            self.balance_since = t_ns
+
+    def cutoff_ns(self) -> int | None:
+        """The sim time at which the recording ends, once known."""
+        ends = []
+        if self.hold_s > 0 and self.balance_since is not None:
+            ends.append(self.balance_since + round(self.hold_s * 1e9))
+        if self.max_sim_time > 0:
+            ends.append(round(self.max_sim_time * 1e9))
+        return min(ends) if ends else None
+
+
+@dataclass(order=True)
+class Item:
+    stamp: int
+    rank: int
+    seq: int
+    topic: str = field(compare=False)
+    data: bytes = field(compare=False)
+
+
+class Orderer:
+    """Stamps incoming raw messages and releases them in deterministic order."""
+
+    def __init__(self, pair_commands: bool = True, margin_s: float = 1.0) -> None:
+        self.pair_commands = pair_commands
+        self.margin = round(margin_s * 1e9)
+        self._heap: list[Item] = []
+        self._seq = dict.fromkeys(TOPICS, 0)
+        self._unanswered: deque[int] = deque()
+        self.latest = 0          # newest state stamp seen
+        self.counts = dict.fromkeys(TOPICS, 0)
+
+    def add(self, topic: str, data: bytes) -> None:
+        if topic == COMMANDS:
+            if self.pair_commands and self._unanswered:
+                stamp = self._unanswered.popleft()
+            else:
+                stamp = self.latest
+        else:
+            stamp = leading_stamp_ns(data)
+            if topic == JOINT_STATES:
+                self.latest = max(self.latest, stamp)
+                if self.pair_commands:
+                    self._unanswered.append(stamp)
+        self._seq[topic] += 1
+        self.counts[topic] += 1
+        heapq.heappush(self._heap, Item(stamp, TOPICS[topic][1], self._seq[topic], topic, data))
+
+    def release(self, until_ns: int | None = None) -> list[Item]:
+        """Items safe to write: stamped before ``latest - margin`` (or <= ``until_ns``)."""
+        limit = self.latest - self.margin if until_ns is None else until_ns + 1
+        out = []
+        while self._heap and self._heap[0].stamp < limit:
+            out.append(heapq.heappop(self._heap))
+        return out
+
+    def drain(self) -> list[Item]:
+        out = []
+        while self._heap:
+            out.append(heapq.heappop(self._heap))
+        return out
+
+    def pending(self) -> int:
+        return len(self._heap)

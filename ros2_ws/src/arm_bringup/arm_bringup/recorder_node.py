@@ -1,0 +1,126 @@
+"""``graph_recorder``: records the swing-up graph to a rosbag2 bag (MCAP) in sim time.
+
+Records ``/clock``, ``/joint_states``, ``/effort_controller/commands`` and
+``/arm_controller/status`` with each message's sim-time stamp as its log time and in a
+deterministic order (:mod:`arm_bringup.recorder_core`), so two lockstep runs give identical
+bags (``ros2 bag record --use-sim-time`` stamps with arrival time instead). It stops by itself
+when balance was held for ``hold_s`` or at ``max_sim_time``; SIGINT writes what it has.
+Chunks are closed at every whole second of sim time (deterministic), and after one second of
+wall time without new data (a stalled or dying graph still has everything on disk).
+
+Parameters: ``output`` (bag directory, must not exist), ``storage`` (mcap | sqlite3),
+``hold_s``, ``max_sim_time``, ``pair_commands``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from arm_runtime import rclpy_api as rclpy
+from arm_runtime.bag import BagWriter
+
+from arm_bringup.recorder_core import STATUS, TOPICS, Item, Orderer, StopRule, status_mode
+
+ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "output": ("bag", "bag directory (must not exist)"),
+    "storage": ("mcap", "mcap or sqlite3"),
+    "hold_s": (2.0, "stop after balance was held this long (sim s); 0 = never"),
+    "max_sim_time": (0.0, "stop at this sim time (s); 0 = never"),
+    "pair_commands": (True, "stamp command k with state k's time (lockstep)"),
+}
+
+
+class RecorderNode(rclpy.Node):  # type: ignore[misc]
+    def __init__(self) -> None:
+        super().__init__("graph_recorder")
+        p = {}
+        for name, (default, text) in PARAMETERS.items():
+            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
+            p[name] = self.declare_parameter(name, default, descriptor).value
+        self.rule = StopRule(float(p["hold_s"]), float(p["max_sim_time"]))
+        self.orderer = Orderer(bool(p["pair_commands"]))
+        # Flushing is ours: chunks close at sim-time boundaries, which keeps files identical.
+        self.bag = BagWriter(str(p["output"]), storage=str(p["storage"]),
+                             flush_period_s=float("inf"))
+        self.done = False
+        self._next_flush_ns = 1_000_000_000
+        self._last_flush = self._last_write = time.monotonic()
+        self.written = 0
+        deep = rclpy.QoSProfile(depth=10000)
+        for topic, (type_name, _rank) in TOPICS.items():
+            self.bag.add_topic(topic, type_name, rclpy.QoSProfile(depth=10))
+            self.create_subscription(rclpy.get_message(type_name), topic,
+                                     lambda data, topic=topic: self._on_data(topic, data),
+                                     deep, raw=True)
+        self.create_timer(0.25, self._on_timer)
+        self.get_logger().info(f"recording {sorted(TOPICS)} to {p['output']}")
+
+    def _write(self, items: list[Item]) -> None:
+        for item in items:
+            if item.topic == STATUS:
+                self.rule.status(item.stamp, status_mode(item.data))
+            self.bag.write(item.topic, item.stamp, item.data)
+            self.written += 1
+            self._last_write = time.monotonic()
+            if item.stamp >= self._next_flush_ns:
+                self.bag.flush()
+                self._last_flush = time.monotonic()
+                self._next_flush_ns = (item.stamp // 1_000_000_000 + 1) * 1_000_000_000
+
+    def _on_data(self, topic: str, data: bytes) -> None:
+        if self.done:
+            return
+        try:
+            self.orderer.add(topic, bytes(data))
+        except ValueError as exc:
+            self.get_logger().warning(f"dropping a malformed message on {topic}: {exc}")
+            return
+        self._write(self.orderer.release())
+        cutoff = self.rule.cutoff_ns()
+        if cutoff is not None and self.orderer.latest - self.orderer.margin > cutoff:
+            self._write(self.orderer.release(until_ns=cutoff))
+            self.finish(f"stop rule reached at t = {cutoff * 1e-9:.3f} s "
+                        f"(hold_s {self.rule.hold_s}, max_sim_time {self.rule.max_sim_time})")
+
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if not self.done and now - self._last_write >= 1.0 and self._last_write > self._last_flush:
+            self.bag.flush()
+            self._last_flush = now
+
+    def finish(self, reason: str) -> None:
+        if self.done:
+            return
+        if not reason.startswith("stop rule"):
+            self._write(self.orderer.drain())
+        self.done = True
+        self.bag.close()
+        self.get_logger().info(f"{reason}; wrote {self.written} messages "
+                               f"(received {self.orderer.counts})")
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = RecorderNode()
+    except (ValueError, FileExistsError, FileNotFoundError) as exc:
+        rclpy.get_logger("graph_recorder").error(str(exc))
+        rclpy.try_shutdown()
+        return 2
+    try:
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
+        pass
+    finally:
+        node.finish("shut down")
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,45 @@
+# Parameters of the whole swing-up graph (ROS 2 layout: node name -> ros__parameters).
+# Read by launch/swingup.launch.py (ros2 launch) and by `armctl launch arm_bringup swingup`.
+# Numbers may be written as ints or floats: every numeric parameter is dynamically typed.
+sim_node:
+  ros__parameters:
+    model: lai2011_table1
+    rate_hz: 1000.0
+    dt: 0.0                      # 0 = one RK4 step per period
+    initial_state: [3.141592653589793, 0.0, 0.39269908169872414, 0.0, 0.0, 0.0]
+    command_timeout: 0.1         # s of sim time without a command -> zero torque
+    torque_limits: [30.0, 40.0]  # plant saturation, active joints 1 and 3 (N m)
+    noise_position: 0.0
+    noise_velocity: 0.0
+    seed: 0
+    lockstep: true               # deterministic, faster than real time
+    lockstep_timeout: 1.0
+    start_subscribers: 2         # swingup and graph_recorder listen before t = 0
+    publish_clock: true
+    energy_rate_hz: 50.0
+
+swingup:
+  ros__parameters:
+    model: lai2011_table1
+    controller: lai2011
+    torque_limits: [30.0, 40.0]
+    status_rate_hz: 50.0
+    compute_time_in_status: true
+    # The paper's printed eta1 = 0.058 pumps too slowly to balance within 100 s at 1 kHz
+    # (see the lai2011 reproduction report); eta1 = 0.58 with the latched policy balances
+    # from the paper's x0 in about 25 s, the fastest of the registered controllers.
+    lai2011:
+      policy: latched
+      eta1: 0.58
+
+controllability_server:
+  ros__parameters:
+    model: lai2011_table1
+
+graph_recorder:
+  ros__parameters:
+    output: bag                  # the launchers pass DIR/bag
+    storage: mcap
+    hold_s: 2.0                  # stop once balance was held this long (sim time); 0 = never
+    max_sim_time: 60.0           # stop at this sim time in any case; 0 = never
+    pair_commands: true          # lockstep: command k is stamped with state k's time

@@ -1,0 +1,233 @@
+"""``sim_node``: the simulated arm on the ROS graph (``ros2 run arm_sim sim_node``).
+
+Topics
+  publishes ``/joint_states`` (sensor_msgs/JointState: joint1..N position, velocity, effort =
+  the applied torque, 0 on passive joints), ``/clock`` (rosgraph_msgs/Clock, when
+  ``publish_clock`` or ``lockstep``) and ``~/energy`` (std_msgs/Float64MultiArray [E, E - E0]
+  at ``energy_rate_hz``);
+  subscribes ``/effort_controller/commands`` (std_msgs/Float64MultiArray, the ros2_control
+  forward-command convention: ``data`` holds one torque per *active* joint in joint order, the
+  layout is ignored; a wrong length, NaN or inf is rejected with a warning).
+Services
+  ``~/reset`` (std_srvs/Trigger), ``~/set_state`` (arm_interfaces/SetState), ``~/pause``
+  (std_srvs/SetBool), ``~/step`` (std_srvs/Trigger, one period while paused).
+
+Everything that is not message translation lives in :mod:`arm_sim.plant`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from arm_model import ArmModel
+from arm_runtime import rclpy_api as rclpy
+
+from arm_sim.plant import CommandError, LockstepGate, Plant, SimConfig, SimError
+
+JointState = rclpy.get_message("sensor_msgs/msg/JointState")
+Float64MultiArray = rclpy.get_message("std_msgs/msg/Float64MultiArray")
+Clock = rclpy.get_message("rosgraph_msgs/msg/Clock")
+TimeMsg = rclpy.get_message("builtin_interfaces/msg/Time")
+ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
+Trigger = rclpy.get_service("std_srvs/srv/Trigger")
+SetBool = rclpy.get_service("std_srvs/srv/SetBool")
+SetState = rclpy.get_service("arm_interfaces/srv/SetState")
+
+COMMANDS = "/effort_controller/commands"
+
+# name: (default, description). Numbers are dynamically typed so `rate_hz:=1000` (an int)
+# is accepted as well as 1000.0.
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "model": ("lai2011_table1", "arm_model preset name or model YAML path"),
+    "rate_hz": (1000.0, "publication and stepping rate (Hz)"),
+    "dt": (0.0, "integrator (RK4) step, s; 0 = 1/rate_hz; must divide the period"),
+    "initial_state": ([], "[q1..qN, dq1..dqN]; empty = Lai 2011 x0 [pi, 0, pi/8, 0, 0, 0]"),
+    "command_timeout": (0.1, "s of sim time after which a command counts as lost (0 = off)"),
+    "torque_limits": ([], "plant saturation per active joint (N m); empty = the model's own"),
+    "noise_position": (0.0, "Gaussian sigma added to the published angles (rad)"),
+    "noise_velocity": (0.0, "Gaussian sigma added to the published velocities (rad/s)"),
+    "seed": (0, "noise seed"),
+    "lockstep": (False, "step only when the command for the last state arrived (or timeout)"),
+    "lockstep_timeout": (1.0, "wall s to wait for that command before stepping anyway"),
+    "start_subscribers": (1, "lockstep: /joint_states subscribers to wait for before t = 0"),
+    "publish_clock": (False, "publish /clock and stamp messages with sim time (on in lockstep)"),
+    "energy_rate_hz": (50.0, "rate of ~/energy (Hz, in sim time); 0 = off"),
+}
+
+
+def _stamp(t_ns: int) -> Any:
+    return TimeMsg(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+class SimNode(rclpy.Node):  # type: ignore[misc]
+    def __init__(self) -> None:
+        super().__init__("sim_node")
+        p = {}
+        for name, (default, text) in PARAMETERS.items():
+            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
+            p[name] = self.declare_parameter(name, default, descriptor).value
+        config = SimConfig(
+            rate_hz=float(p["rate_hz"]), dt=float(p["dt"]),
+            initial_state=tuple(p["initial_state"] or ()),
+            command_timeout=float(p["command_timeout"]),
+            torque_limits=tuple(p["torque_limits"] or ()),
+            noise_position=float(p["noise_position"]),
+            noise_velocity=float(p["noise_velocity"]), seed=int(p["seed"]),
+            lockstep=bool(p["lockstep"]), lockstep_timeout=float(p["lockstep_timeout"]))
+        self.plant = Plant(ArmModel.from_source(str(p["model"])), config)
+        self.names = [f"joint{i + 1}" for i in range(self.plant.n)]
+        self.lockstep = config.lockstep
+        self.sim_stamps = self.lockstep or bool(p["publish_clock"])
+        self.start_subscribers = int(p["start_subscribers"])
+        rate = float(p["energy_rate_hz"])
+        self.energy_every = 0 if rate <= 0 else max(1, round(config.rate_hz / rate))
+        self.paused = False
+        self.started = not self.lockstep
+        self.rejected = 0
+        self._matched_at = math.inf
+        self._last_reject_warning = -math.inf
+
+        # Reliable with a deep writer history: the recorder must not lose samples when it lags.
+        deep = rclpy.QoSProfile(depth=1000)
+        self.joint_pub = self.create_publisher(JointState, "/joint_states", deep)
+        self.clock_pub = (self.create_publisher(Clock, "/clock", deep)
+                          if self.sim_stamps else None)
+        self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)
+        # forward_command_controller subscribes with SystemDefaultsQoS (reliable, keep last 1).
+        self.create_subscription(Float64MultiArray, COMMANDS, self._on_command,
+                                 rclpy.QoSProfile(depth=1))
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetState, "~/set_state", self._on_set_state)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/step", self._on_step)
+        self.gate = LockstepGate(config.lockstep_timeout, config.period)
+        self.create_timer(config.period, self._on_timer)
+        self.get_logger().info(
+            f"{self.plant.model.params.name}: {self.plant.n} joints, active "
+            f"{list(self.plant.model.active_joints)}, {config.rate_hz:g} Hz, "
+            f"{self.plant.substeps} RK4 step(s) per period, "
+            f"{'lockstep' if self.lockstep else 'real time'}")
+        if not self.lockstep:
+            self._publish()
+
+    # -- publishing -----------------------------------------------------------------
+    def _publish(self) -> None:
+        plant = self.plant
+        stamp = _stamp(plant.t_ns) if self.sim_stamps else self.get_clock().now().to_msg()
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=stamp))
+        q, dq = plant.measurement()
+        msg = JointState(name=self.names, position=q, velocity=dq, effort=list(plant.applied))
+        msg.header.stamp = stamp
+        self.joint_pub.publish(msg)
+        if self.energy_every and plant.steps % self.energy_every == 0:
+            self.energy_pub.publish(Float64MultiArray(data=list(plant.energy())))
+        if self.lockstep:
+            self.gate.published(time.monotonic())
+
+    def _advance(self) -> None:
+        logger = self.get_logger()
+        if self.lockstep:
+            message = self.gate.stepping()
+            if message:
+                logger.warning(message)
+        for warning in self.plant.step():
+            logger.warning(warning)
+        self._publish()
+
+    # -- callbacks ------------------------------------------------------------------
+    def _on_timer(self) -> None:
+        if self.paused:
+            return
+        if not self.started:
+            # Lockstep starts once the controller (and recorder) listen, so t = 0 is seen;
+            # the writer sees a match before the reader side does, hence the extra half second.
+            now = time.monotonic()
+            if self.joint_pub.get_subscription_count() < self.start_subscribers:
+                self._matched_at = math.inf
+            elif self._matched_at == math.inf:
+                self._matched_at = now
+            elif now - self._matched_at >= 0.5:
+                self.started = True
+                self._publish()
+            return
+        if not self.lockstep or self.gate.ready(time.monotonic()):
+            self._advance()
+
+    def _on_command(self, msg: Any) -> None:
+        try:
+            self.plant.set_command(msg.data)
+        except CommandError as exc:
+            self.rejected += 1
+            now = time.monotonic()
+            if now - self._last_reject_warning >= 1.0:  # throttled: a bad publisher floods
+                self._last_reject_warning = now
+                self.get_logger().warning(
+                    f"rejected command on {COMMANDS} ({self.rejected} so far): {exc}")
+            return
+        if self.lockstep and self.started:
+            if self.gate.command_arrived():
+                self.get_logger().info("lockstep: commands are back; stepping in lockstep")
+            if not self.paused:
+                self._advance()
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        self.plant.reset()
+        if self.started:
+            self._publish()
+        response.success = True
+        response.message = f"reset to {list(self.plant.initial)} at t = {self.plant.t:.3f} s"
+        return response
+
+    def _on_set_state(self, request: Any, response: Any) -> Any:
+        try:
+            self.plant.set_state(list(request.position), list(request.velocity))
+        except SimError as exc:
+            response.success = False
+            response.message = str(exc)
+            return response
+        if self.started:
+            self._publish()
+        response.success = True
+        response.message = f"state set at t = {self.plant.t:.3f} s"
+        return response
+
+    def _on_pause(self, request: Any, response: Any) -> Any:
+        self.paused = bool(request.data)
+        response.success = True
+        response.message = "paused" if self.paused else "running"
+        return response
+
+    def _on_step(self, request: Any, response: Any) -> Any:
+        if not self.paused:
+            response.success = False
+            response.message = "not paused: call ~/pause with data: true first"
+            return response
+        self._advance()
+        response.success = True
+        response.message = f"stepped to t = {self.plant.t:.6f} s"
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = SimNode()
+    except (ValueError, FileNotFoundError) as exc:  # SimError, arm_model errors: bad params
+        rclpy.get_logger("sim_node").error(str(exc))
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
