@@ -158,11 +158,11 @@ class SymbolicPflSystem:
         kinetic = {}
         for j in range(n):
             for k in range(j, n):
-                kinetic[j, k] = kinetic[k, j] = sp.Symbol(f"a{j + 1}_{k + 1}", real=True)
+                kinetic[j, k] = kinetic[k, j] = sp.Symbol(f"a{j + 1}_{k + 1}")
         self.kinetic_symbols = [kinetic[j, k] for j in range(n) for k in range(j, n)]
-        self.gravity_symbols = (list(sp.symbols(f"beta1:{n + 1}", real=True))
+        self.gravity_symbols = (list(sp.symbols(f"beta1:{n + 1}"))
                                 if shape.gravity else [])
-        self.friction_symbols = [sp.Symbol(f"c{j + 1}", real=True) for j in passive]
+        self.friction_symbols = [sp.Symbol(f"c{j + 1}") for j in passive]
         phi = [sum(self.q[: j + 1]) for j in range(n)]
         dphi = [sum(self.dq[: j + 1]) for j in range(n)]
         # Chain form of the dynamics (see arm_model.rigid): M = S^T H S, b = S^T (c + dP/dphi).
@@ -178,7 +178,11 @@ class SymbolicPflSystem:
         d_pa = D.extract(passive, active)
         b_p = bias.extract(passive, [0]) + sp.Matrix(
             [c * self.dq[j] for c, j in zip(self.friction_symbols, passive, strict=True)])
-        d_pp_inv = d_pp.inv(method="ADJ") if len(passive) > 1 else sp.Matrix([[1 / d_pp[0, 0]]])
+        self._numeric_functions: dict[str, Callable[..., Any]] = {}
+        if len(passive) > 1:
+            d_pp_inv = d_pp.inv(method="ADJ")
+        else:
+            d_pp_inv = sp.Matrix([[self._reciprocal(d_pp[0, 0])]])
         J = -d_pp_inv * d_pa                      # Chen 2007 eq. (5)
         R = -d_pp_inv * b_p
         drift_acc = [sp.Integer(0)] * n
@@ -193,6 +197,21 @@ class SymbolicPflSystem:
             self.fields.append(sp.Matrix([*([sp.Integer(0)] * n), *acc]))
         self._expressions: dict[Bracket, sp.Matrix] = {}
         self._evaluators: dict[tuple[Bracket, ...], Callable[..., Any]] = {}
+
+    def _reciprocal(self, expression: sp.Expr) -> sp.Expr:
+        """1/expression as an opaque function W(q, params) whose derivative is
+        -W^2 d(expression): differentiating it never nests quotients, which keeps the bracket
+        expressions (and the cold compile time) small. Numerically W = 1/expression."""
+        arguments = sorted(expression.free_symbols, key=lambda v: v.name)
+        name = "inverse_passive_inertia"
+
+        def fdiff(this: sp.Function, argindex: int = 1) -> sp.Expr:
+            variable = arguments[argindex - 1]
+            return -this**2 * sp.diff(expression, variable)
+
+        reciprocal = type(name, (sp.Function,), {"fdiff": fdiff})
+        self._numeric_functions[name] = sp.lambdify(arguments, 1 / expression, "numpy")
+        return reciprocal(*arguments)
 
     @property
     def parameter_symbols(self) -> list[sp.Symbol]:
@@ -243,8 +262,8 @@ class SymbolicPflSystem:
         if key not in self._evaluators:
             components = [e for b in key for e in self.expression(b)]
             self._evaluators[key] = sp.lambdify(
-                [list(self.state), self.parameter_symbols], components, modules="numpy",
-                cse=True)
+                [list(self.state), self.parameter_symbols], components,
+                modules=[self._numeric_functions, "numpy"], cse=True)
         raw = self._evaluators[key]
         size = 2 * self.shape.n
 
