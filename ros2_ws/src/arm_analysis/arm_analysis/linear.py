@@ -101,33 +101,41 @@ class PbhMode:
 def _eigenvalue_clusters(eigenvalues: NDArray[Any]) -> list[tuple[complex, int]]:
     """Group near-equal eigenvalues; each cluster is represented by its mean (the mean of a
     split Jordan block is accurate to rounding even when its members are not)."""
-    remaining = sorted(eigenvalues.tolist(), key=lambda z: (z.real, z.imag))
+    remaining = sorted((complex(z) for z in eigenvalues.tolist()),
+                       key=lambda z: (z.real, z.imag))
     clusters: list[tuple[complex, int]] = []
     while remaining:
         seed = remaining[0]
         scale = _EIGENVALUE_CLUSTER_RTOL * max(1.0, abs(seed))
         members = [z for z in remaining if abs(z - seed) <= scale]
         remaining = [z for z in remaining if abs(z - seed) > scale]
-        clusters.append((complex(np.mean(members)), len(members)))
+        clusters.append((sum(members) / len(members), len(members)))
     return clusters
 
 
 def pbh_test(A: ArrayLike, B: ArrayLike, rtol: float = DEFAULT_RTOL) -> tuple[PbhMode, ...]:
     """PBH rank test per eigenvalue of A: lambda is uncontrollable iff rank [A - lambda I, B] < n.
 
-    The threshold is ``rtol * max(1, ||[A B]||_2)`` on the singular values of [A - lambda I, B].
+    The threshold is ``rtol * max(1, ||[A B]||_F)`` on the singular values of [A - lambda I, B]
+    (the Frobenius norm bounds the spectral norm and costs no SVD). All eigenvalue clusters are
+    tested in one batched SVD.
     """
     a, b = check_system(A, B)
     if a.ndim != 2:
         raise QueryError("pbh_test takes one system: A of shape (n, n)")
     n = a.shape[0]
-    scale = max(1.0, float(np.linalg.norm(np.hstack([a, b]), 2)))
-    modes = []
-    for eigenvalue, multiplicity in _eigenvalue_clusters(np.linalg.eigvals(a)):
-        pencil = np.hstack([a - eigenvalue * np.eye(n), b.astype(complex)])
-        sv = np.linalg.svd(pencil, compute_uv=False)
-        rank = int(np.count_nonzero(sv > rtol * scale))
-        modes.append(PbhMode(eigenvalue, multiplicity, rank, n - rank, float(sv[-1])))
+    scale = max(1.0, float(np.sqrt(np.sum(a * a) + np.sum(b * b))))
+    clusters = _eigenvalue_clusters(np.linalg.eigvals(a))
+    eigenvalues = np.array([c[0] for c in clusters])
+    pencils = np.empty((len(clusters), n, n + b.shape[1]), dtype=complex)
+    pencils[:, :, :n] = a[None] - eigenvalues[:, None, None] * np.eye(n)[None]
+    pencils[:, :, n:] = b[None]
+    sv = np.linalg.svd(pencils, compute_uv=False)
+    ranks = np.count_nonzero(sv > rtol * scale, axis=-1)
+    modes = [PbhMode(complex(eigenvalue), multiplicity, int(rank), n - int(rank),
+                     float(values[-1]))
+             for (eigenvalue, multiplicity), rank, values in zip(clusters, ranks, sv,
+                                                                 strict=True)]
     return tuple(modes)
 
 
