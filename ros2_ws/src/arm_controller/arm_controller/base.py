@@ -116,6 +116,13 @@ class Controller(ABC):
     def compute(self, t: float, q: Array, dq: Array) -> Array:
         """Active-joint torques for the measured state at time t."""
 
+    def compute_fast(self, t: float, q: Sequence[float], dq: Sequence[float]
+                     ) -> Sequence[float]:
+        """compute() on plain float sequences (the episode's hot path). Override it to skip
+        the array round trip; the default wraps compute()."""
+        return self.compute(t, np.asarray(q, dtype=float),
+                            np.asarray(dq, dtype=float)).tolist()
+
     @abstractmethod
     def status(self) -> ControllerStatus:
         """Diagnostics of the last compute()."""

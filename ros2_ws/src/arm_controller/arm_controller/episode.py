@@ -159,14 +159,14 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     status_every = max(1, round(1.0 / (config.status_rate_hz * control_dt)))
     record_every = config.record_every
     delay = plant.delay_steps
-    pending: list[list[float]] = [[0.0] * m for _ in range(delay)]
+    pending: list[Sequence[float]] = [[0.0] * m for _ in range(delay)]
     zero_full = [0.0] * n
     limit_list = limits.tolist()
 
     fast = n == 3
     step3 = chain3.make_rk4(chain3.Coefficients3.from_model(sim_model)) if fast else None
     dt = config.dt
-    state = x.tolist()
+    state: Sequence[float] = tuple(x.tolist())
     rows: list[list[float]] = []
     statuses: list[StatusRecord] = []
     compute_times = np.empty(steps + 1)
@@ -174,6 +174,7 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     n_transitions = 0
     diverged_at: float | None = None
     perf = time.perf_counter
+    compute = controller.compute_fast
     start = perf()
     for k in range(steps + 1):
         t = k * control_dt
@@ -183,10 +184,9 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
             nk = noise[k]
             meas = [state[i] + nk[i] for i in range(2 * n)]
         t0 = perf()
-        command = controller.compute(t, np.array(meas[:n]), np.array(meas[n:]))
+        cmd = compute(t, meas[:n], meas[n:])
         elapsed = perf() - t0
         compute_times[k] = elapsed
-        cmd = command.tolist()
         if delay:
             pending.append(cmd)
             applied = pending.pop(0)
@@ -210,13 +210,13 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
         if step3 is not None:
             t1, t2, t3 = tau
             for _ in range(substeps):
-                state = list(step3(*state, t1, t2, t3, dt))
+                state = step3(*state, t1, t2, t3, dt)
         else:
             xs = np.array(state)
             full = np.array(tau)
             for _ in range(substeps):
                 xs = rk4_step(sim_model, xs, full, dt)
-            state = xs.tolist()
+            state = tuple(xs.tolist())
         if not math.isfinite(sum(state)) or max(map(abs, state)) > _DIVERGED:
             # Stop here: the record ends with the last finite state (summary: diverged_at).
             diverged_at = t + control_dt

@@ -186,9 +186,15 @@ class Lai2011Controller(Controller):
     # -- the per-step path ------------------------------------------------------------------
     def compute(self, t: float, q: Array, dq: Array) -> Array:
         """[tau1, tau3] for the measured state (Lai 2011 eqs. (13), (14), (19), (24))."""
+        return np.array(self.compute_fast(t, q.tolist() if isinstance(q, np.ndarray) else q,
+                                          dq.tolist() if isinstance(dq, np.ndarray) else dq))
+
+    def compute_fast(self, t: float, q: Sequence[float], dq: Sequence[float]
+                     ) -> tuple[float, float]:
+        """:meth:`compute` on plain float sequences, returning a tuple (the episode hot path)."""
         try:
-            q1, q2, q3 = q.tolist() if isinstance(q, np.ndarray) else q
-            v1, v2, v3 = dq.tolist() if isinstance(dq, np.ndarray) else dq
+            q1, q2, q3 = q
+            v1, v2, v3 = dq
             total = q1 + q2 + q3 + v1 + v2 + v3 + t
         except (TypeError, ValueError) as exc:
             raise ControllerError(f"q and dq must each hold 3 numbers (got {q!r}, {dq!r})"
@@ -248,7 +254,7 @@ class Lai2011Controller(Controller):
         if sat1 or sat3:
             self.saturated_steps += (sat1, sat3)
         self._last = (energy, err, x3, v3, sat1, sat3)
-        return np.array((tau1, tau3))
+        return tau1, tau3
 
     def _record(self, t: float, old: int, new: int, distances: tuple[float, float, float],
                 x3: float, v3: float, err: float) -> None:
