@@ -18,7 +18,6 @@ import math
 import time
 
 import numpy as np
-
 from arm_controller.base import make_batch_law, make_controller
 from arm_controller.episode import EpisodeConfig, simulate
 from arm_controller.lai2011 import Lai2011Controller
