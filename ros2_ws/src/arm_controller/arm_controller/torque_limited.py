@@ -1,0 +1,578 @@
+"""``torque_limited``: a swing-up + balance controller that plans within the actuator limits.
+
+Why not the printed law
+-----------------------
+Lai 2011 swings up with tau1 = -eta2 x4 (E - E0) (eq. (19)) once link 3 is straight (eqs. (10),
+(13)), and catches with LQR (eqs. (21)-(24)) inside the fixed lambda box (eq. (8)). Measured
+(docs/torque-limited.md): with the printed rho1 = 1e-4, rho2 = 1e-6 the posture phase never
+ends (x3 obeys x3'' = -x3 - eta1 x3', a decay rate of eta1 / 2 = 0.029 1/s), and eq. (19) at
+E - E0 = -96 J (Table 1, hanging) asks for 480 |x4| N m, sixteen times the 30 N m limit. A
+saturated energy pump with a link-1 regulation term (Fantoni-Lozano-Spong style) fails too:
+holding link 1 upright against the swinging links 2+3 needs about 50 N m, so the trajectory
+stays chaotic on the E = E0 surface and was not caught within 40 s from any tested start.
+The saturated pump alone *does* reach E0 within about 2 s; what is missing is the
+coordination that brings all three links to the upright at once.
+
+Design (three modes, named as the paper's regions so that episode summaries line up)
+------------------------------------------------------------------------------------
+``posture``  Bring the arm to the hanging rest x_h = [pi, 0, 0, 0, 0, 0] with an LQR designed
+             on the linearization about x_h (u = -K_h (x - x_h), wrapped angles, clipped). This
+             replaces the paper's sub-area Sigma11 (it straightens link 3 *and* removes the
+             swing of the passive link, which the swing-up plan needs).
+``pumping``  Track one swing-up trajectory (x*(t), u*(t)), t in [0, T], planned offline from
+             x_h to the upright by direct (multiple-shooting) collocation with |u*| <= margin
+             * limits, by time-varying LQR: u = u*(t) - K(t) (x - x*(t)). The initial guess of
+             the planner is the paper's own structure: eq. (13) (stiffened) for tau3 and the
+             saturated energy pump eq. (19) for tau1, which reaches E0 in about 2 s; the
+             collocation turns its closest pass by the upright into an exact arrival.
+``balance``  LQR about the upright (eqs. (21)-(24), A, B from ``ArmModel.linearize``), entered
+             when the cost-to-go x^T P x <= c, with c the largest level set verified by
+             simulation of the *saturated* closed loop (``estimate_roa_level``), or at the end
+             of the plan. It is left (back to ``posture``) only if x^T P x > exit_factor * c.
+
+Every command is clipped at the limits by the controller itself (the plant saturating too is
+harmless), the plan keeps (1 - margin) of each limit for the feedback. The hanging rest needs
+no special kick: it *is* the start of the plan. The law is deterministic (no randomness).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import control
+import numpy as np
+import scipy.sparse as sp
+from arm_model import ArmModel, rigid, wrap_angle
+from numpy.typing import NDArray
+from scipy.sparse.linalg import spsolve
+
+from .base import (
+    Array,
+    BatchLaw,
+    Controller,
+    ControllerError,
+    ControllerStatus,
+    Transition,
+    register_controller,
+)
+
+MODES: tuple[str, ...] = ("posture", "pumping", "balance")
+_POSTURE, _PUMPING, _BALANCE = 0, 1, 2
+_HANGING = np.array([math.pi, 0.0, 0.0])
+
+
+# -- batched dynamics helpers -------------------------------------------------------------
+def _dynamics(c: rigid.ChainCoefficients, x: NDArray[Any], u: NDArray[Any]) -> NDArray[Any]:
+    """dx/dt for x (..., 6) and active torques u (..., 2), Lai 2011 eq. (6) (complex-safe)."""
+    tau = np.zeros((*x.shape[:-1], 3), dtype=np.result_type(x, u))
+    tau[..., 0] = u[..., 0]
+    tau[..., 2] = u[..., 1]
+    return np.concatenate([x[..., 3:], rigid.accelerations(c, x[..., :3], x[..., 3:], tau)],
+                          axis=-1)
+
+
+def _rk4(c: rigid.ChainCoefficients, x: NDArray[Any], u: NDArray[Any], h: float,
+         substeps: int = 1) -> NDArray[Any]:
+    """``substeps`` RK4 steps of h / substeps with u held (ZOH), batched, complex-safe."""
+    d = h / substeps
+    for _ in range(substeps):
+        k1 = _dynamics(c, x, u)
+        k2 = _dynamics(c, x + 0.5 * d * k1, u)
+        k3 = _dynamics(c, x + 0.5 * d * k2, u)
+        k4 = _dynamics(c, x + d * k3, u)
+        x = x + (d / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def _rk4_jacobians(c: rigid.ChainCoefficients, x: Array, u: Array, h: float,
+                   substeps: int) -> tuple[Array, Array, Array]:
+    """The step map and its Jacobians d x+/d x (B, 6, 6), d x+/d u (B, 6, 2) by complex step
+    (exact to rounding; all 8 directions of all B points in one batched call)."""
+    step = 1e-30
+    z = np.concatenate([x, u], axis=-1).astype(complex)
+    zp = z[:, None, :] + 1j * step * np.eye(8)[None]
+    out = _rk4(c, zp[..., :6], zp[..., 6:], h, substeps)
+    jac = np.transpose(out.imag / step, (0, 2, 1))
+    return out.real[:, 0], jac[:, :, :6], jac[:, :, 6:]
+
+
+def _wrapped_error(x: Array, ref: Array) -> Array:
+    """x - ref with the angle part wrapped to (-pi, pi] (the upright is any 2 pi multiple)."""
+    e = x - ref
+    e[..., :3] = wrap_angle(e[..., :3])
+    return e
+
+
+# -- the swing-up plan ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class SwingUpPlan:
+    """A swing-up trajectory sampled every ``dt`` and its time-varying LQR gains."""
+
+    dt: float
+    x: Array            # (K, 6) reference state at t = j dt (x[0] = hanging rest)
+    u: Array            # (K, 2) feedforward active torques held over [j dt, (j+1) dt)
+    gains: Array        # (K, 2, 6) TVLQR gains
+    goal: Array         # (6,) the upright reached at t = K dt (angles multiples of 2 pi)
+    bounds: Array       # (2,) |u| <= bounds was imposed on the plan
+    defect: float       # largest multiple-shooting defect left by the solver
+
+    @property
+    def duration(self) -> float:
+        return self.x.shape[0] * self.dt
+
+
+def pumping_guess(model: ArmModel, bounds: Array, gains: Sequence[float], duration: float,
+                  dt: float = 2e-3, kp3: float = 100.0, kd3: float = 20.0) -> Array:
+    """Trajectories (K, G, 6) from the hanging rest under the paper's swing-up structure.
+
+    tau1 = sat(-k x4 (E - E0)) (Lai 2011 eq. (19), eta2 = k, saturated at the bound, plus a
+    0.3 s push at the bound because eq. (19) vanishes at rest) and tau3 from Lai 2011 eq. (13)
+    with x3'' = -kp3 x3 - kd3 x6 instead of x3'' = -x3 - eta1 x6 (stiffer: the printed gains
+    take minutes to straighten link 3). One row per gain k, all simulated at once.
+    """
+    c = model.coefficients
+    k = np.asarray(gains, dtype=float)
+    x = np.tile(np.concatenate([_HANGING, np.zeros(3)]), (k.size, 1))
+    steps = round(duration / dt)
+    out = np.empty((steps + 1, k.size, 6))
+    out[0] = x
+    e0 = model.upright_energy
+    for j in range(steps):
+        q, dq = x[:, :3], x[:, 3:]
+        de = rigid.kinetic_energy(c, q, dq) + rigid.potential_energy(c, q) - e0
+        push = bounds[0] if j * dt < 0.3 else 0.0
+        tau1 = np.clip(-k * dq[:, 0] * de + push, -bounds[0], bounds[0])
+        m = rigid.mass_matrix(c, q)
+        minv = np.linalg.inv(m)
+        drift = -np.einsum("bij,bj->bi", minv, rigid.coriolis(c, q, dq) + rigid.gravity(c, q))
+        v3 = -kp3 * wrap_angle(q[:, 2]) - kd3 * dq[:, 2]
+        tau3 = np.clip((v3 - drift[:, 2] - minv[:, 2, 0] * tau1) / minv[:, 2, 2],
+                       -bounds[1], bounds[1])
+        x = _rk4(c, x, np.stack([tau1, tau3], axis=-1), dt)
+        out[j + 1] = x
+    return out
+
+
+def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_guess: Array,
+              duration: float, bounds: Array, substeps: int = 4, weight_u: float = 1e-4,
+              weight_du: float = 1e-3, weight_v: float = 0.0,
+              iterations: int = 80) -> tuple[Array, Array, float]:
+    """Multiple-shooting collocation of a swing-up within |u| <= bounds.
+
+    Unknowns: the knot states X_1..X_{N-1} (X_0 = x_start, X_N = x_goal fixed) and the
+    piecewise-constant torques u_k = bounds * tanh(w_k), so the bounds hold by construction.
+    Residuals: the defects X_{k+1} - Phi(X_k, u_k) (Phi: ``substeps`` RK4 steps over one
+    interval) and small regularizers sqrt(weight_u) u_k / bounds, sqrt(weight_du) (u_{k+1} -
+    u_k) / bounds (smooth, modest torques keep room for the tracking feedback). Solved by
+    Levenberg-Marquardt with the exact sparse Jacobian (complex step).
+    Returns the knots (N+1, 6), the torques (N, 2) and the largest defect.
+    """
+    c = model.coefficients
+    n_int = u_guess.shape[0]
+    h = duration / n_int
+    n_free = 6 * (n_int - 1)
+    sw, sd, sv = math.sqrt(weight_u), math.sqrt(weight_du), math.sqrt(weight_v)
+    # Sparsity pattern (fixed): rows of defect k touch X_k, X_{k+1}, w_k.
+    k_idx = np.arange(n_int)
+    r6 = 6 * k_idx[:, None] + np.arange(6)[None, :]
+
+    def assemble(xf: Array, w: Array, jac: bool) -> tuple[Array, sp.csr_matrix | None]:
+        xs = np.vstack([x_start, xf, x_goal])
+        th = np.tanh(w)
+        u = bounds * th
+        if jac:
+            nxt, jx, ju = _rk4_jacobians(c, xs[:-1], u, h, substeps)
+        else:
+            nxt, jx, ju = _rk4(c, xs[:-1], u, h, substeps), None, None
+        res = np.concatenate([(xs[1:] - nxt).ravel(), sw * th.ravel(),
+                              sd * (th[1:] - th[:-1]).ravel(), sv * xf[:, 3:].ravel()])
+        if not jac or jx is None or ju is None:
+            return res, None
+        du = bounds * (1.0 - th ** 2)
+        rows: list[Array] = []
+        cols: list[Array] = []
+        vals: list[Array] = []
+        # d defect_k / d X_{k+1} = I for k <= N-2
+        kk = k_idx[:-1]
+        rows.append(r6[kk].ravel())
+        cols.append((6 * kk[:, None] + np.arange(6)).ravel())
+        vals.append(np.ones(6 * kk.size))
+        # d defect_k / d X_k = -Phi_x for k >= 1
+        kk = k_idx[1:]
+        rows.append(np.repeat(r6[kk], 6, axis=1).ravel())
+        cols.append(np.tile(6 * (kk[:, None] - 1) + np.arange(6), (1, 6)).ravel())
+        vals.append((-jx[kk]).ravel())
+        # d defect_k / d w_k = -Phi_u diag(du_k)
+        rows.append(np.repeat(r6, 2, axis=1).ravel())
+        cols.append(np.tile(n_free + 2 * k_idx[:, None] + np.arange(2), (1, 6)).ravel())
+        vals.append((-ju * du[:, None, :]).ravel())
+        # regularizers
+        wcol = n_free + 2 * k_idx[:, None] + np.arange(2)
+        dth = (1.0 - th ** 2)
+        rows.append(6 * n_int + np.arange(2 * n_int))
+        cols.append(wcol.ravel())
+        vals.append(sw * dth.ravel())
+        base = 8 * n_int
+        rr = base + np.arange(2 * (n_int - 1))
+        rows += [rr, rr]
+        cols += [wcol[1:].ravel(), wcol[:-1].ravel()]
+        vals += [sd * dth[1:].ravel(), -sd * dth[:-1].ravel()]
+        # velocity regularizer on the free knots (prefers slow, trackable swings)
+        rows.append(base + 2 * (n_int - 1) + np.arange(3 * (n_int - 1)))
+        cols.append((6 * np.arange(n_int - 1)[:, None] + 3 + np.arange(3)).ravel())
+        vals.append(np.full(3 * (n_int - 1), sv))
+        matrix = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                       np.concatenate(cols))),
+                               shape=(res.size, n_free + 2 * n_int))
+        return res, matrix
+
+    xf = np.array(x_guess[1:n_int], dtype=float)
+    w = np.arctanh(np.clip(u_guess / bounds, -0.999, 0.999))
+    res, jac = assemble(xf, w, True)
+    cost = float(res @ res)
+    mu = 1e-2
+    eye = sp.identity(n_free + 2 * n_int, format="csc")
+    for _ in range(iterations):
+        assert jac is not None
+        grad = jac.T @ res
+        step = -spsolve((jac.T @ jac).tocsc() + mu * eye, grad)
+        xn = xf + step[:n_free].reshape(n_int - 1, 6)
+        wn = w + step[n_free:].reshape(n_int, 2)
+        rn, _ = assemble(xn, wn, False)
+        cn = float(rn @ rn)
+        if cn < cost:
+            xf, w, cost = xn, wn, cn
+            mu = max(mu / 3.0, 1e-10)
+            res, jac = assemble(xf, w, True)
+            if np.abs(res[:6 * n_int]).max() < 1e-9:
+                break
+        else:
+            mu *= 5.0
+            if mu > 1e8:
+                break
+    knots = np.vstack([x_start, xf, x_goal])
+    return knots, bounds * np.tanh(w), float(np.abs(res[:6 * n_int]).max())
+
+
+def _discrete_lqr(model: ArmModel, q_weight: Array, r_weight: Array,
+                  dt: float) -> tuple[Array, Array]:
+    """Discrete-time LQR (K, P) at the upright for the ZOH sampling dt (Lai 2011 eqs. (21)-(24)
+    with the continuous model discretized, since the controller runs sampled)."""
+    a, b = model.linearize()
+    sysd = control.c2d(control.ss(a, b, np.eye(6), np.zeros((6, 2))), dt)
+    k, p, _ = control.dlqr(sysd.A, sysd.B, q_weight, r_weight)
+    return np.asarray(k), np.asarray(p)
+
+
+def tvlqr(model: ArmModel, x_ref: Array, u_ref: Array, dt: float, q_weight: Array,
+          r_weight: Array, p_final: Array) -> Array:
+    """Gains K_j of the finite-horizon discrete LQR along (x_ref, u_ref) (Riccati backward
+    from p_final, the balance LQR's cost-to-go, so the plan hands over smoothly)."""
+    a, b = _rk4_jacobians(model.coefficients, x_ref, u_ref, dt, 1)[1:]
+    gains = np.empty((x_ref.shape[0], 2, 6))
+    p = p_final
+    for j in range(x_ref.shape[0] - 1, -1, -1):
+        bt_p = b[j].T @ p
+        k = np.linalg.solve(r_weight + bt_p @ b[j], bt_p @ a[j])
+        gains[j] = k
+        p = q_weight + a[j].T @ p @ (a[j] - b[j] @ k)
+        p = 0.5 * (p + p.T)
+    return gains
+
+
+def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_track: Array,
+                  p_final: Array, knot_dt: float = 0.05,
+                  candidates: Sequence[tuple[float, float]] = (
+                      (10.0, 5.0), (2.0, 5.0), (10.0, 6.0), (5.0, 5.0), (2.0, 6.0),
+                      (10.0, 4.0)),
+                  tolerance: float = 1e-3) -> SwingUpPlan:
+    """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
+
+    Each candidate (k, T) takes the first T s of the ``pumping_guess`` trajectory with gain k,
+    bends its end onto the nearest upright (a cubic blend) and collocates it: first coarse
+    (RK4 at knot_dt / 2, with regularizers), then with tiny regularizers, then refined with
+    RK4 at knot_dt / 10 so that resampling at ``dt`` reproduces the knots. The first
+    candidate whose largest defect is below ``tolerance`` is kept (the tracking feedback
+    absorbs defects of that size); ControllerError if none is.
+    """
+    guess_dt = 2e-3
+    gains = sorted({k for k, _ in candidates})
+    horizon = max(t for _, t in candidates)
+    trajs = pumping_guess(model, bounds, gains, horizon, guess_dt)
+    best: tuple[Array, Array, float, float] | None = None
+    for gain, duration in candidates:
+        g = gains.index(gain)
+        n_int = round(duration / knot_dt)
+        times = np.linspace(0.0, duration, n_int + 1)
+        x_guess = trajs[np.round(times / guess_dt).astype(int), g]
+        goal = np.zeros(6)
+        goal[:3] = x_guess[-1, :3] - wrap_angle(x_guess[-1, :3])
+        x_guess = x_guess + (times / duration)[:, None] ** 3 * (goal - x_guess[-1])
+        knots, u, defect = collocate(model, x_guess[0], goal, x_guess, np.zeros((n_int, 2)),
+                                     duration, bounds, substeps=2, iterations=60)
+        knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
+                                     substeps=2, weight_u=1e-7, weight_du=1e-6, iterations=40)
+        knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
+                                     substeps=10, weight_u=1e-7, weight_du=1e-6,
+                                     iterations=40)
+        if best is None or defect < best[2]:
+            best = (knots, u, defect, duration)
+        if defect < tolerance:
+            break
+    assert best is not None
+    knots, u, defect, duration = best
+    if defect > tolerance:
+        raise ControllerError(f"torque_limited: no swing-up plan within torque bounds "
+                              f"{bounds.tolist()} N m (best defect {defect:.2e}); raise the "
+                              "torque limits or 'margin'")
+    # Resample at dt: integrate every interval from its knot (the defects are ~0, so the
+    # pieces join up).
+    sub = round(knot_dt / dt)
+    x = knots[:-1].copy()
+    pieces = np.empty((u.shape[0], sub, 6))
+    for s in range(sub):
+        pieces[:, s] = x
+        x = _rk4(model.coefficients, x, u, dt)
+    x_ref = pieces.reshape(-1, 6)
+    u_ref = np.repeat(u, sub, axis=0)
+    k = tvlqr(model, x_ref, u_ref, dt, q_track, r_track, p_final)
+    return SwingUpPlan(dt=dt, x=x_ref, u=u_ref, gains=k, goal=knots[-1], bounds=bounds,
+                       defect=defect)
+
+
+def estimate_roa_level(model: ArmModel, gain: Array, p: Array, limits: Array,
+                       levels: Sequence[float], directions: int = 32, duration: float = 3.0,
+                       dt: float = 2e-3) -> float:
+    """The largest level c (from ``levels``) such that the *saturated* LQR u = sat(-K x)
+    brings every sampled state on x^T P x = c to the upright (x^T P x < 1e-4 c at the end).
+
+    Directions: ``directions`` fixed quasi-random unit vectors (a deterministic lattice),
+    scaled onto each ellipsoid, all levels simulated in one batch. Simulation, not a
+    Lyapunov proof: it is an estimate, checked again by the sweeps.
+    """
+    c = model.coefficients
+    rng = np.random.default_rng(12345)      # fixed: the estimate is reproducible
+    d = rng.normal(size=(directions, 6))
+    d /= np.sqrt(np.einsum("bi,ij,bj->b", d, p, d))[:, None]
+    lv = np.asarray(levels, dtype=float)
+    x = (np.sqrt(lv)[:, None, None] * d[None]).reshape(-1, 6)
+    for _ in range(round(duration / dt)):
+        xw = _wrapped_error(x, np.zeros(6))
+        u = np.clip(-xw @ gain.T, -limits, limits)
+        x = _rk4(c, x, u, dt)
+    xw = _wrapped_error(x, np.zeros(6))
+    v = np.einsum("bi,ij,bj->b", xw, p, xw).reshape(lv.size, directions)
+    ok = np.all(np.isfinite(v) & (v < 1e-4 * lv[:, None]), axis=1)
+    good = 0.0
+    for level, passed in zip(lv, ok, strict=True):
+        if not passed:
+            break
+        good = float(level)
+    return good
+
+
+# -- the controller ----------------------------------------------------------------------
+def _diag(value: Any, size: int, key: str) -> Array:
+    arr = np.asarray(value, dtype=float).ravel()
+    if arr.size == 1:
+        arr = np.full(size, float(arr[0]))
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ControllerError(f"{key} must be {size} finite positive weights (or one) "
+                              f"(got {value!r})")
+    return np.diag(arr)
+
+
+def _positive(params: Mapping[str, Any], key: str, upper: float = math.inf) -> float:
+    try:
+        value = float(params[key])
+    except (TypeError, ValueError) as exc:
+        raise ControllerError(f"{key} must be a number (got {params[key]!r})") from exc
+    if not (math.isfinite(value) and 0 < value <= upper):
+        raise ControllerError(f"{key} must be in (0, {upper}] (got {value})")
+    return value
+
+
+class _Setup:
+    """Everything computed once per (model, limits, parameters): gains, plan, ROA level."""
+
+    def __init__(self, model: ArmModel, params: Mapping[str, Any], limits: Array) -> None:
+        if model.n != 3 or model.passive_joints != (2,):
+            raise ControllerError(f"model: torque_limited needs a 3-link arm with passive "
+                                  f"joint 2 (got n={model.n}, passive={model.passive_joints})")
+        self.model = model
+        margin = _positive(params, "margin", 1.0)
+        dt = _positive(params, "plan_dt", 0.01)
+        self.exit_factor = _positive(params, "exit_factor")
+        self.start_angle = _positive(params, "start_angle_tol")
+        self.start_rate = _positive(params, "start_rate_tol")
+        self.abort = _positive(params, "abort_angle")
+        e0 = model.upright_energy
+        # No finite limits: plan as if each joint had E0 N m (a natural scale of the arm).
+        self.limits = limits
+        planning = np.where(np.isfinite(limits), limits, e0)
+        q_bal = _diag(params["q_balance"], 6, "q_balance")
+        r_bal = _diag(params["r_balance"], 2, "r_balance")
+        self.k_bal, self.p_bal = _discrete_lqr(model, q_bal, r_bal, dt)
+        a_h, b_h = model.linearize(q_eq=_HANGING)
+        k_h, _, _ = control.lqr(a_h, b_h, _diag(params["q_hanging"], 6, "q_hanging"),
+                                _diag(params["r_hanging"], 2, "r_hanging"))
+        self.k_hang = np.asarray(k_h)
+        self.plan = plan_swing_up(model, margin * planning, dt,
+                                  _diag(params["q_track"], 6, "q_track"),
+                                  _diag(params["r_track"], 2, "r_track"), self.p_bal)
+        level = params["roa_level"]
+        if level is None:
+            scale = float(self.p_bal[0, 0])
+            level = estimate_roa_level(model, self.k_bal, self.p_bal, planning / margin
+                                       if not np.all(np.isfinite(limits)) else limits,
+                                       scale * np.geomspace(1e-3, 0.3, 12))
+            if level <= 0:
+                raise ControllerError("roa_level: no verified level set of the saturated "
+                                      "balance LQR; set roa_level explicitly")
+        self.roa = _positive({"roa_level": level}, "roa_level")
+        self.hanging = np.concatenate([_HANGING, np.zeros(3)])
+
+
+_SETUP_CACHE: dict[tuple[Any, ...], _Setup] = {}
+
+
+def _setup_for(model: ArmModel, params: Mapping[str, Any], limits: Array) -> _Setup:
+    c = model.coefficients
+    key = (c.a.tobytes(), c.beta.tobytes(), c.friction.tobytes(), limits.tobytes(),
+           tuple(sorted((k, repr(v)) for k, v in params.items())))
+    if key not in _SETUP_CACHE:
+        _SETUP_CACHE[key] = _Setup(model, params, limits)
+    return _SETUP_CACHE[key]
+
+
+class TorqueLimitedBatch(BatchLaw):
+    """The torque_limited law over B trajectories at once (modes per trajectory)."""
+
+    mode_names = MODES
+
+    def __init__(self, setup: _Setup) -> None:
+        self.setup = setup
+        self.reset(1)
+
+    def reset(self, batch: int) -> None:
+        super().reset(batch)
+        self.modes = np.full(batch, _POSTURE, dtype=np.int64)
+        self.modes[:] = -1
+        self.t_start = np.zeros(batch)
+        self.value = np.zeros(batch)          # x^T P x at the upright (wrapped)
+
+    def compute(self, t: float, q: Array, dq: Array) -> Array:
+        s = self.setup
+        plan = s.plan
+        x = np.concatenate([np.atleast_2d(q), np.atleast_2d(dq)], axis=-1)
+        e_up = _wrapped_error(x, np.zeros(6))
+        v = np.einsum("bi,ij,bj->b", e_up, s.p_bal, e_up)
+        self.value = v
+        mode = np.where(self.modes < 0, _POSTURE, self.modes)
+        # Balance: enter on the verified level set, leave only well outside it.
+        leave = (mode == _BALANCE) & (v > s.exit_factor * s.roa)
+        mode = np.where(leave, _POSTURE, mode)
+        mode = np.where(v <= s.roa, _BALANCE, mode)
+        # Posture -> pumping once close enough to the hanging rest.
+        e_h = _wrapped_error(x, s.hanging)
+        rest = (np.max(np.abs(e_h[:, :3]), axis=1) <= s.start_angle) & \
+               (np.max(np.abs(e_h[:, 3:]), axis=1) <= s.start_rate)
+        start = (mode == _POSTURE) & rest
+        self.t_start = np.where(start & (self.modes != _PUMPING), t, self.t_start)
+        mode = np.where(start, _PUMPING, mode)
+        # Pumping: index into the plan; past its end hand over to the balance LQR.
+        j = np.floor((t - self.t_start) / plan.dt + 1e-9).astype(np.int64)
+        done = (mode == _PUMPING) & (j >= plan.x.shape[0])
+        mode = np.where(done, _BALANCE, mode)
+        jc = np.clip(j, 0, plan.x.shape[0] - 1)
+        e_tr = _wrapped_error(x, plan.x[jc])
+        lost = (mode == _PUMPING) & (np.max(np.abs(e_tr[:, :3]), axis=1) > s.abort)
+        mode = np.where(lost, _POSTURE, mode)
+        u_post = -e_h @ s.k_hang.T
+        u_pump = plan.u[jc] - np.einsum("bij,bj->bi", plan.gains[jc], e_tr)
+        u_bal = -e_up @ s.k_bal.T
+        u = np.where((mode == _BALANCE)[:, None], u_bal,
+                     np.where((mode == _PUMPING)[:, None], u_pump, u_post))
+        out = np.clip(u, -s.limits, s.limits)
+        self.saturated = out != u
+        self._note_modes(t, mode)
+        return out
+
+
+@register_controller("torque_limited")
+class TorqueLimitedController(Controller):
+    """Swing-up within the torque limits: hanging-rest LQR (``posture``), a collocated
+    swing-up tracked by TVLQR (``pumping``), LQR catch on a verified level set (``balance``).
+    See the module docstring for the equations and the reasoning.
+    """
+
+    defaults: ClassVar[Mapping[str, Any]] = {
+        "margin": 0.85,              # the plan uses this fraction of each limit
+        "plan_dt": 1e-3,             # s, sampling of the plan and of the TVLQR gains
+        "q_track": [10, 10, 10, 1, 1, 1],
+        "r_track": [0.01, 0.01],
+        "q_balance": [10, 10, 10, 1, 1, 1],
+        "r_balance": [0.05, 0.05],
+        "q_hanging": [1, 1, 1, 3, 3, 3],
+        "r_hanging": [0.01, 0.01],
+        "roa_level": None,           # None: estimated by simulation (estimate_roa_level)
+        "exit_factor": 20.0,         # leave balance when x^T P x > exit_factor * roa_level
+        "start_angle_tol": 0.05,     # rad: how close to the hanging rest the plan may start
+        "start_rate_tol": 0.2,       # rad/s
+        "abort_angle": 0.6,          # rad: tracking error that aborts the plan
+    }
+
+    def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,
+                 torque_limits: Sequence[float] | None = None) -> None:
+        super().__init__(model, params, torque_limits)
+        self.setup = _setup_for(model, self.params, np.asarray(self.limits, dtype=float))
+        self._law = TorqueLimitedBatch(self.setup)
+        self._last_mode = -1
+        self._energy = float("nan")
+        self._t = 0.0
+
+    def reset(self) -> None:
+        super().reset()
+        self._law.reset(1)
+        self._last_mode = -1
+
+    def compute(self, t: float, q: Array, dq: Array) -> Array:
+        qa = np.asarray(q, dtype=float)
+        dqa = np.asarray(dq, dtype=float)
+        if qa.shape != (3,) or dqa.shape != (3,) or not (np.all(np.isfinite(qa))
+                                                         and np.all(np.isfinite(dqa))):
+            raise ControllerError(f"q and dq must be 3 finite values each (got q={qa.tolist()}, "
+                                  f"dq={dqa.tolist()})")
+        u = self._law.compute(t, qa[None], dqa[None])[0]
+        self.steps += 1
+        self.saturated_steps += self._law.saturated[0]
+        mode = int(self._law.modes[0])
+        self._energy = float(self.model.energy(qa, dqa))
+        if mode != self._last_mode:
+            old = MODES[self._last_mode] if self._last_mode >= 0 else "start"
+            why = {_POSTURE: "away from the plan: settle at the hanging rest",
+                   _PUMPING: "at the hanging rest: start the swing-up plan",
+                   _BALANCE: "x^T P x <= roa_level or end of plan"}[mode]
+            self.transitions.append(Transition(t, old, MODES[mode], why,
+                                               self._energy - self.model.upright_energy))
+            self._last_mode = mode
+        self._t = t
+        return u
+
+    def status(self) -> ControllerStatus:
+        mode = MODES[self._last_mode] if self._last_mode >= 0 else "posture"
+        last = self.transitions[-1] if self.transitions else None
+        return ControllerStatus(
+            controller=self.name, mode=mode,
+            last_transition=f"{last.from_mode}->{last.to_mode}" if last else "",
+            energy=self._energy, energy_error=self._energy - self.model.upright_energy,
+            saturated=tuple(bool(b) for b in self._law.saturated[0]),
+            extras={"cost_to_go": float(self._law.value[0]), "roa_level": self.setup.roa,
+                    "plan_time": float(self._t - self._law.t_start[0])
+                    if mode == "pumping" else float("nan")})
+
+    def batch_law(self) -> TorqueLimitedBatch:
+        return TorqueLimitedBatch(self.setup)
