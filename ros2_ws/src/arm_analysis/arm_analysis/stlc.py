@@ -64,6 +64,7 @@ class BracketValue:
     name: str
     letters: tuple[int, ...]
     value: tuple[float, ...]
+    zero_by_homogeneity: bool = False   # not evaluated: vanishes at rest (see homogeneous_zero)
 
     @property
     def degree(self) -> int:
@@ -79,7 +80,8 @@ class BracketValue:
 
     def to_dict(self) -> dict[str, Any]:
         return {"bracket": self.name, "letters": list(self.letters), "degree": self.degree,
-                "kind": "bad" if self.bad else "good", "value": list(self.value)}
+                "kind": "bad" if self.bad else "good", "value": list(self.value),
+                "zero_by_homogeneity": self.zero_by_homogeneity}
 
 
 def _orthonormal_span(vectors: Array, tolerance: float) -> Array:
@@ -290,12 +292,35 @@ def check_depth(depth: int) -> int:
     return depth
 
 
-def _values(model: ArmModel, x: Array, brackets: list[lie.Bracket]) -> list[BracketValue]:
+def homogeneous_zero(model: ArmModel, x: Array, letters: tuple[int, ...]) -> bool:
+    """True when a bracket with these letter counts vanishes at x by homogeneity alone.
+
+    With no gravity and no passive friction the drift acceleration is quadratic in dq, so f
+    is homogeneous of degree 1 and g_i of degree -1 (position part of degree k, velocity part
+    of degree k + 1 in dq; brackets add degrees). At dq = 0 a bracket of degree
+    k = delta^0 - sum delta^i can be nonzero only for k = 0 (position directions) or k = -1
+    (velocity directions) -- the paper's two bracket classes. Such brackets are reported as
+    zero without being differentiated (the cold query then compiles fewer expressions).
+    """
+    n = model.n
+    homogeneous = (model.params.gravity == 0.0
+                   and not np.any(model.coefficients.friction[model.passive_index]))
+    degree = letters[0] - sum(letters[1:])
+    return bool(homogeneous and not np.any(x[n:]) and degree not in (0, -1))
+
+
+def _values(model: ArmModel, x: Array, brackets: list[lie.Bracket],
+            prune: bool = False) -> list[BracketValue]:
     m = len(model.active_joints)
-    values = lie.bracket_values(model, x, brackets)
-    return [BracketValue(lie.bracket_name(b), lie.letter_counts(b, m),
-                         tuple(float(v) for v in row)) for b, row in zip(brackets, values,
-                                                                         strict=True)]
+    letters = [lie.letter_counts(b, m) for b in brackets]
+    skip = [prune and homogeneous_zero(model, x, c) for c in letters]
+    wanted = [b for b, s in zip(brackets, skip, strict=True) if not s]
+    computed = lie.bracket_values(model, x, wanted) if wanted else np.zeros((0, 2 * model.n))
+    values = iter(computed)
+    zero = tuple(0.0 for _ in range(2 * model.n))
+    return [BracketValue(lie.bracket_name(b), c, zero, True) if s
+            else BracketValue(lie.bracket_name(b), c, tuple(float(v) for v in next(values)))
+            for b, c, s in zip(brackets, letters, skip, strict=True)]
 
 
 def _rank_tolerance(rows: Array, rtol: float) -> tuple[int, float]:
@@ -379,7 +404,7 @@ def stlc_test(model: ArmModel, x: Array, depth: int = DEFAULT_DEPTH,
     gs = g_sets(m, k_star)
     g_extra = [b for k in range(2, k_star + 1) for b in gs[k]]
     lyndon = list(lie.lyndon_brackets(m, depth))
-    values = _values(model, x, lyndon + g_extra)
+    values = _values(model, x, lyndon + g_extra, prune=True)
     brackets, extra = values[: len(lyndon)], values[len(lyndon):]
     rows = np.array([b.value for b in brackets])
     rank, tolerance = _rank_tolerance(rows, rtol)

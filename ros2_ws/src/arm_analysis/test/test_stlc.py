@@ -94,3 +94,19 @@ def test_stlc_needs_an_equilibrium_and_a_valid_depth() -> None:
     gravity = build_model("chen2007_table1", [3], True)
     with pytest.raises(NotAnEquilibriumError, match="gravity loads"):
         stlc_test(gravity, rest(0.3, 0.5, 0.7))
+
+
+@pytest.mark.parametrize("passive", [1, 2, 3])
+def test_brackets_skipped_by_homogeneity_really_vanish_at_rest(passive: int) -> None:
+    model = build_model("chen2007_table1", [passive], False)
+    x = rest(0.4, 1.1, -0.8)
+    full = {b.name: b for b in accessibility(model, x, depth=4).brackets}   # no pruning
+    result = stlc_test(model, x)
+    skipped = [b for b in result.accessibility.brackets if b.zero_by_homogeneity]
+    assert len(skipped) > 10
+    scale = max(b.norm for b in full.values())
+    for b in skipped:
+        assert full[b.name].norm <= 1e-12 * scale, b.name
+    for b in result.accessibility.brackets:
+        if not b.zero_by_homogeneity:
+            np.testing.assert_allclose(b.value, full[b.name].value, atol=1e-12 * scale)
