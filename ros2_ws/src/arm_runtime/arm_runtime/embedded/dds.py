@@ -149,6 +149,8 @@ class Participant:
         self.waitset.attach(self.guard)
         self._topics: dict[tuple[str, str, bool], Any] = {}
         self._lock = threading.Lock()
+        self._woken = False  # mirrors the guard, so idle waits cost no extra C calls
+        self._wake_lock = threading.Lock()
 
     @property
     def gid(self) -> bytes:
@@ -168,7 +170,10 @@ class Participant:
 
     def wake(self) -> None:
         """Make a blocked ``wait`` return (new entities, shutdown, completed futures)."""
-        self.guard.set(True)
+        with self._wake_lock:
+            if not self._woken:
+                self._woken = True
+                self.guard.set(True)
 
     def wait(self, timeout_ns: int) -> None:
         from cyclonedds.util import duration
@@ -177,7 +182,10 @@ class Participant:
             self.waitset.wait(duration(infinite=True))
         else:
             self.waitset.wait(timeout_ns)
-        self.guard.set(False)
+        if self._woken:
+            with self._wake_lock:
+                self._woken = False
+                self.guard.set(False)
 
     def close(self) -> None:
         """Delete the participant and everything in it (peers see it leave at once)."""

@@ -138,6 +138,7 @@ class Executor:
     def __init__(self, *, context: Context | None = None) -> None:
         self._context = context or get_default_context()
         self._nodes: list[Node] = []
+        self._snapshot: tuple[Node, ...] = ()  # read without the lock by the dispatch loop
         self._lock = threading.RLock()
         self._spinning_thread: int | None = None
         self._is_shutdown = False
@@ -151,14 +152,16 @@ class Executor:
             if node in self._nodes:
                 return False
             self._nodes.append(node)
+            self._snapshot = tuple(self._nodes)
             node.executor = self
-        self.wake()
+        self._wake_other_thread()
         return True
 
     def remove_node(self, node: Node) -> None:
         with self._lock:
             if node in self._nodes:
                 self._nodes.remove(node)
+                self._snapshot = tuple(self._nodes)
 
     def get_nodes(self) -> list[Node]:
         with self._lock:
@@ -169,6 +172,12 @@ class Executor:
         if participant is not None:
             participant.wake()
 
+    def _wake_other_thread(self) -> None:
+        """Wake the spinning thread, if it is not the caller (which will look anyway)."""
+        spinning = self._spinning_thread
+        if spinning is not None and spinning != threading.get_ident():
+            self.wake()
+
     def shutdown(self, timeout_sec: float | None = None) -> bool:
         self._is_shutdown = True
         with self._lock:
@@ -176,6 +185,7 @@ class Executor:
                 if node.executor is self:
                     node.executor = None
             self._nodes = []
+            self._snapshot = ()
         self.wake()
         return True
 
@@ -197,7 +207,7 @@ class Executor:
         self._spin_some(deadline, until=None)
 
     def spin_until_future_complete(self, future: Future, timeout_sec: float | None = None) -> None:
-        future.add_done_callback(lambda _f: self.wake())
+        future.add_done_callback(lambda _f: self._wake_other_thread())
         deadline = (
             None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
         )
@@ -210,7 +220,7 @@ class Executor:
     def spin_once_until_future_complete(
         self, future: Future, timeout_sec: float | None = None
     ) -> None:
-        future.add_done_callback(lambda _f: self.wake())
+        future.add_done_callback(lambda _f: self._wake_other_thread())
         self.spin_once(timeout_sec)
 
     def _check_external_shutdown(self) -> None:
@@ -254,7 +264,7 @@ class Executor:
     def _next_timer_wait_ns(self) -> int:
         """Nanoseconds to the earliest wall-clock timer; -1 if none (sim time wakes by /clock)."""
         best = -1
-        for node in self.get_nodes():
+        for node in self._snapshot:
             for timer in node._timers:
                 left = timer._wall_wait_ns()
                 if left >= 0 and (best < 0 or left < best):
@@ -264,7 +274,7 @@ class Executor:
     def _run_ready(self) -> bool:
         """Collect ready work from every node and dispatch it; whether anything ran."""
         ran = False
-        for node in self.get_nodes():
+        for node in self._snapshot:
             # Replies complete futures directly: cheap, and never blocked by a busy group.
             for client in list(node._clients):
                 if client._take_replies():

@@ -82,6 +82,7 @@ _IDL_NAMES = {
 }
 
 Validator = Callable[[Any], Any]
+_MISSING = object()
 
 
 class Message:
@@ -93,20 +94,24 @@ class Message:
     _validators: ClassVar[dict[str, Validator]] = {}
     _defaults: ClassVar[dict[str, Callable[[], Any]]] = {}
     _field_types: ClassVar[dict[str, str]] = {}
+    _slots: ClassVar[tuple[tuple[str, Any, Callable[[], Any]], ...]] = ()
 
     def __init__(self, **kwargs: Any) -> None:
-        unknown = kwargs.keys() - self._validators.keys()
-        if unknown:
-            raise TypeError(
-                f"{self._type_name}: invalid arguments passed to constructor: "
-                + ", ".join(sorted(unknown))
-            )
-        set_slot = object.__setattr__
-        for name in self._fields:
-            if name in kwargs:
-                set_slot(self, name, self._validators[name](kwargs[name]))
-            else:
-                set_slot(self, name, self._defaults[name]())
+        validators = self._validators
+        if kwargs:
+            for key in kwargs:
+                if key not in validators:
+                    unknown = sorted(k for k in kwargs if k not in validators)
+                    raise TypeError(
+                        f"{self._type_name}: invalid arguments passed to constructor: "
+                        + ", ".join(unknown)
+                    )
+            for name, setter, default in self._slots:
+                value = kwargs.get(name, _MISSING)
+                setter(self, default() if value is _MISSING else validators[name](value))
+        else:
+            for _name, setter, default in self._slots:
+                setter(self, default())
 
     def __setattr__(self, name: str, value: Any) -> None:
         validator = self._validators.get(name)
@@ -218,6 +223,10 @@ def _check_numeric_seq(field: str, base: str, length: int, bounded: bool) -> Val
     """numpy-backed ``T[N]`` (fixed, ``bounded=False``) or ``T[]``/``T[<=N]`` (``bounded=True``)."""
     dtype = np.dtype(_DTYPES[base])
     element = _check_primitive(f"{field}[]", base)
+    # Elements of exactly this type need no per-element call (float32 still needs its range).
+    fast_type: Any = {"f": float, "i": int, "u": int, "b": bool}[dtype.kind]
+    if base == "float32":
+        fast_type = None
     kind_ok = {"b": "b", "i": "iub", "u": "iub", "f": "f"}[dtype.kind]
 
     def check_seq(value: Any) -> np.ndarray:
@@ -235,9 +244,13 @@ def _check_numeric_seq(field: str, base: str, length: int, bounded: bool) -> Val
         elif isinstance(value, array.array):
             out = np.array(value, dtype=dtype)
         elif isinstance(value, list | tuple | range):
-            for item in value:
-                element(item)
-            out = np.array(value, dtype=dtype)
+            if not all(type(item) is fast_type for item in value):
+                for item in value:  # the slow path names the offending element
+                    element(item)
+            try:
+                out = np.array(value, dtype=dtype)
+            except OverflowError as exc:
+                raise FieldValueError(f"The '{field}' field has values out of range for {base}") from exc
         elif isinstance(value, bytes | bytearray) and dtype == np.uint8:
             out = np.frombuffer(bytes(value), dtype=np.uint8).copy()
         else:
@@ -393,6 +406,10 @@ class _Registry:
             namespace[const_name] = const_value
         cls = cast(type[Message], type(type_name.split("/")[-1], (Message,), namespace))
         cast(Any, cls)._from_wire = _wire_constructor(cls, names)
+        # (name, slot setter, default factory): the constructor's loop without lookups.
+        cast(Any, cls)._slots = tuple(
+            (n, cast(Any, cls.__dict__[n]).__set__, defaults[n]) for n in names
+        )
         self.classes[type_name] = cls
         return cls
 
@@ -456,9 +473,15 @@ def registry() -> _Registry:
     return _Registry()
 
 
+_by_name: dict[str, type[Any]] = {}
+
+
 def get_message(type_name: str) -> type[Any]:
     """Message class for ``pkg/msg/Name`` (or ``pkg/Name``); ``UnknownTypeError`` if unknown."""
-    return registry().message(normalize_type_name(type_name))
+    cls = _by_name.get(type_name)
+    if cls is None:
+        cls = _by_name[type_name] = registry().message(normalize_type_name(type_name))
+    return cls
 
 
 def get_service(type_name: str) -> type[Any]:
