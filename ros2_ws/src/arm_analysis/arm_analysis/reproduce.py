@@ -168,8 +168,11 @@ def _stlc_rows(figures: Path, data: Path, grid: Array) -> tuple[list[Row], list[
                     f"verdicts on the 10-degree grid: {counts2} (inconclusive at "
                     f"{', '.join(inc2[:8])}{' ...' if len(inc2) > 8 else ''}); on the 1-degree "
                     f"map the form is degenerate at {int(form2.singular.sum())} of "
-                    f"{form2.values.size} points (the stretched arm and a thin set where "
-                    f"det beta touches 0; max indicator {form2.values.max():.1e})",
+                    f"{form2.values.size} points (max indicator {form2.values.max():.1e}); "
+                    "elsewhere it is indefinite but barely: |l_min|/|l_max| has median "
+                    f"{-np.median(form2.values):.1e} and is below 1e-4 on "
+                    f"{np.mean(form2.values > -1e-4):.0%} of the map, so "
+                    "the STLC is real but weak there",
                     "agrees" if counts2.get("not_stlc", 0) == 0 else "disagrees"))
     counts1, _, worst1 = _verdict_grid(1)
     model1 = _model(1)
