@@ -7,8 +7,9 @@ run. This one stamps each message with the sim time it belongs to and writes in
 * ``/joint_states`` and ``/arm_controller/status``: their header stamp; ``/clock``: its value
   (all three read straight from the CDR bytes: the stamp is the first field after the 4-byte
   encapsulation header, two little-endian 32-bit ints);
-* ``/effort_controller/commands`` (no header): with ``pair_commands`` the stamp of the oldest
-  state not yet answered (lockstep answers every state exactly once), else the newest state's.
+* ``/effort_controller/commands`` (no header): with ``pair_commands`` the k-th command gets the
+  k-th state's stamp (lockstep answers every state exactly once; a command taken before its
+  state waits for it), else the newest state's.
 
 Messages are held back until the newest state is ``margin_s`` of sim time past them (callbacks
 of different topics may be taken in any order), then written in order. ``StopRule`` ends a
@@ -106,23 +107,32 @@ class Orderer:
         self._heap: list[Item] = []
         self._seq = dict.fromkeys(TOPICS, 0)
         self._unanswered: deque[int] = deque()
+        self._early: deque[bytes] = deque()     # commands taken before their state
         self.latest = 0          # newest state stamp seen
         self.counts = dict.fromkeys(TOPICS, 0)
 
     def add(self, topic: str, data: bytes) -> None:
-        if topic == COMMANDS:
-            if self.pair_commands and self._unanswered:
-                stamp = self._unanswered.popleft()
-            else:
-                stamp = self.latest
-        else:
-            stamp = leading_stamp_ns(data)
-            if topic == JOINT_STATES:
-                self.latest = max(self.latest, stamp)
-                if self.pair_commands:
-                    self._unanswered.append(stamp)
-        self._seq[topic] += 1
         self.counts[topic] += 1
+        if topic == COMMANDS:
+            if not self.pair_commands:
+                self._push(self.latest, topic, data)
+            elif self._unanswered:
+                self._push(self._unanswered.popleft(), topic, data)
+            else:
+                self._early.append(data)
+            return
+        stamp = leading_stamp_ns(data)
+        self._push(stamp, topic, data)
+        if topic == JOINT_STATES:
+            self.latest = max(self.latest, stamp)
+            if self.pair_commands:
+                if self._early:
+                    self._push(stamp, COMMANDS, self._early.popleft())
+                else:
+                    self._unanswered.append(stamp)
+
+    def _push(self, stamp: int, topic: str, data: bytes) -> None:
+        self._seq[topic] += 1
         heapq.heappush(self._heap, Item(stamp, TOPICS[topic][1], self._seq[topic], topic, data))
 
     def release(self, until_ns: int | None = None) -> list[Item]:
@@ -134,6 +144,8 @@ class Orderer:
         return out
 
     def drain(self) -> list[Item]:
+        while self._early:   # commands whose state never came: the newest stamp
+            self._push(self.latest, COMMANDS, self._early.popleft())
         out = []
         while self._heap:
             out.append(heapq.heappop(self._heap))

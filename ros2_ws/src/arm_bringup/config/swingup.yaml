@@ -16,6 +16,7 @@ sim_node:
     lockstep_timeout: 1.0
     start_subscribers: 2         # swingup and graph_recorder listen before t = 0
     publish_clock: true
+    clock_rate_hz: 100.0         # /clock at 100 Hz of sim time: a write per step halves the speed
     energy_rate_hz: 50.0
 
 swingup:

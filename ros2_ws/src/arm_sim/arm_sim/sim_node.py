@@ -25,6 +25,7 @@ from arm_model import ArmModel
 from arm_runtime import rclpy_api as rclpy
 
 from arm_sim.plant import CommandError, LockstepGate, Plant, SimConfig, SimError
+from arm_sim.wire import JointStateEncoder, decode_float64_array
 
 JointState = rclpy.get_message("sensor_msgs/msg/JointState")
 Float64MultiArray = rclpy.get_message("std_msgs/msg/Float64MultiArray")
@@ -53,6 +54,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "lockstep_timeout": (1.0, "wall s to wait for that command before stepping anyway"),
     "start_subscribers": (1, "lockstep: /joint_states subscribers to wait for before t = 0"),
     "publish_clock": (False, "publish /clock and stamp messages with sim time (on in lockstep)"),
+    "clock_rate_hz": (0.0, "rate of /clock (Hz, in sim time); 0 = every step"),
     "energy_rate_hz": (50.0, "rate of ~/energy (Hz, in sim time); 0 = off"),
 }
 
@@ -83,6 +85,12 @@ class SimNode(rclpy.Node):  # type: ignore[misc]
         self.start_subscribers = int(p["start_subscribers"])
         rate = float(p["energy_rate_hz"])
         self.energy_every = 0 if rate <= 0 else max(1, round(config.rate_hz / rate))
+        rate = float(p["clock_rate_hz"])
+        self.clock_every = 1 if rate <= 0 else max(1, round(config.rate_hz / rate))
+        self.encoder = JointStateEncoder(self.names)
+        self.late_periods = 0
+        self._last_tick = math.nan
+        self._wall_start = math.nan
         self.paused = False
         self.started = not self.lockstep
         self.rejected = 0
@@ -97,7 +105,7 @@ class SimNode(rclpy.Node):  # type: ignore[misc]
         self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)
         # forward_command_controller subscribes with SystemDefaultsQoS (reliable, keep last 1).
         self.create_subscription(Float64MultiArray, COMMANDS, self._on_command,
-                                 rclpy.QoSProfile(depth=1))
+                                 rclpy.QoSProfile(depth=1), raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetState, "~/set_state", self._on_set_state)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -110,18 +118,34 @@ class SimNode(rclpy.Node):  # type: ignore[misc]
             f"{self.plant.substeps} RK4 step(s) per period, "
             f"{'lockstep' if self.lockstep else 'real time'}")
         if not self.lockstep:
+            self._wall_start = time.monotonic()
             self._publish()
+
+    def _subscribers(self) -> int:
+        try:
+            return int(self.joint_pub.get_subscription_count())
+        except IndexError:
+            # cyclonedds-python races when a match arrives between its two C calls; ask again
+            # on the next tick (reported to the runtime).
+            return 0
+
+    def statistics(self) -> str:
+        wall = time.monotonic() - self._wall_start
+        steps = self.plant.steps
+        return (f"{steps} steps ({self.plant.t:.3f} s sim time) in {wall:.3f} s wall: "
+                f"{steps / wall if wall > 0 else 0:.0f} steps/s, real-time factor "
+                f"{self.plant.t / wall if wall > 0 else 0:.2f}, late periods "
+                f"{self.late_periods}, rejected commands {self.rejected}")
 
     # -- publishing -----------------------------------------------------------------
     def _publish(self) -> None:
         plant = self.plant
-        stamp = _stamp(plant.t_ns) if self.sim_stamps else self.get_clock().now().to_msg()
-        if self.clock_pub is not None:
-            self.clock_pub.publish(Clock(clock=stamp))
+        t_ns = plant.t_ns if self.sim_stamps else self.get_clock().now().nanoseconds
+        if self.clock_pub is not None and plant.steps % self.clock_every == 0:
+            self.clock_pub.publish(Clock(clock=_stamp(t_ns)))
         q, dq = plant.measurement()
-        msg = JointState(name=self.names, position=q, velocity=dq, effort=list(plant.applied))
-        msg.header.stamp = stamp
-        self.joint_pub.publish(msg)
+        # Pre-serialized JointState (arm_sim.wire): message objects cost more than the step.
+        self.joint_pub.publish(self.encoder.encode(t_ns, q, dq, plant.applied))
         if self.energy_every and plant.steps % self.energy_every == 0:
             self.energy_pub.publish(Float64MultiArray(data=list(plant.energy())))
         if self.lockstep:
@@ -141,24 +165,29 @@ class SimNode(rclpy.Node):  # type: ignore[misc]
     def _on_timer(self) -> None:
         if self.paused:
             return
+        now = time.monotonic()
+        if not self.lockstep:
+            if now - self._last_tick > 1.5 * self.plant.period:   # a period went by unserved
+                self.late_periods += round((now - self._last_tick) / self.plant.period) - 1
+            self._last_tick = now
         if not self.started:
             # Lockstep starts once the controller (and recorder) listen, so t = 0 is seen;
             # the writer sees a match before the reader side does, hence the extra half second.
-            now = time.monotonic()
-            if self.joint_pub.get_subscription_count() < self.start_subscribers:
+            if self._subscribers() < self.start_subscribers:
                 self._matched_at = math.inf
             elif self._matched_at == math.inf:
                 self._matched_at = now
             elif now - self._matched_at >= 0.5:
                 self.started = True
+                self._wall_start = now
                 self._publish()
             return
         if not self.lockstep or self.gate.ready(time.monotonic()):
             self._advance()
 
-    def _on_command(self, msg: Any) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            self.plant.set_command(msg.data)
+            self.plant.set_command(decode_float64_array(data))
         except CommandError as exc:
             self.rejected += 1
             now = time.monotonic()
@@ -224,6 +253,8 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, rclpy.ExternalShutdownException):
         pass
     finally:
+        if node.started:
+            node.get_logger().info(node.statistics())
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
