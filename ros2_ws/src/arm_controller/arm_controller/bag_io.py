@@ -22,7 +22,9 @@ copy of the template. Rows that do not match the template are handled by rosbags
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import importlib
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -172,27 +174,23 @@ def write_bag(bag_dir: Path, names: Sequence[str], joint_t_ns: NDArray[np.int64]
               commands: Array, statuses: Iterable[StatusRecord]) -> None:
     """Write the three topics to a new MCAP bag at ``bag_dir`` (must not exist)."""
     store = typestore()
-    bag_dir = Path(bag_dir)
-    with Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        c_joint = writer.add_connection(JOINT_STATES, JOINT_STATE_TYPE, typestore=store)
-        c_cmd = writer.add_connection(COMMANDS, COMMAND_TYPE, typestore=store)
-        c_status = writer.add_connection(STATUS, STATUS_TYPE, typestore=store)
-        js = joint_state_template(store, names)
-        joint_bytes = js.encode(joint_t_ns, np.concatenate([position, velocity, effort], axis=1))
-        cmd = command_template(store, commands.shape[1])
-        cmd_bytes = cmd.encode(None, commands)
-        status_type = store.types[STATUS_TYPE]
-        status_list = sorted(statuses, key=lambda s: s.t_ns)
-        # Merge in time order (rosbag2 readers expect non-decreasing log times per file).
-        events: list[tuple[int, int, int]] = [(int(t), 0, i) for i, t in enumerate(joint_t_ns)]
-        events += [(int(t), 1, i) for i, t in enumerate(command_t_ns)]
-        events += [(s.t_ns, 2, i) for i, s in enumerate(status_list)]
-        events.sort()
+    js = joint_state_template(store, names)
+    joint_bytes = js.encode(joint_t_ns, np.concatenate([position, velocity, effort], axis=1))
+    cmd_bytes = command_template(store, commands.shape[1]).encode(None, commands)
+    status_type = store.types[STATUS_TYPE]
+    status_list = sorted(statuses, key=lambda s: s.t_ns)
+    # Merge in time order (rosbag2 readers expect non-decreasing log times per file).
+    events: list[tuple[int, int, int]] = [(int(t), 0, i) for i, t in enumerate(joint_t_ns)]
+    events += [(int(t), 1, i) for i, t in enumerate(command_t_ns)]
+    events += [(s.t_ns, 2, i) for i, s in enumerate(status_list)]
+    events.sort()
+    topics = ((JOINT_STATES, JOINT_STATE_TYPE), (COMMANDS, COMMAND_TYPE), (STATUS, STATUS_TYPE))
+    with _open_writer(Path(bag_dir), topics) as write:
         for t_ns, kind, i in events:
             if kind == 0:
-                writer.write(c_joint, t_ns, joint_bytes[i].tobytes())
+                write(JOINT_STATES, t_ns, joint_bytes[i].tobytes())
             elif kind == 1:
-                writer.write(c_cmd, t_ns, cmd_bytes[i].tobytes())
+                write(COMMANDS, t_ns, cmd_bytes[i].tobytes())
             else:
                 s = status_list[i]
                 msg = status_type(header=_header(store, s.t_ns), controller=s.controller,
@@ -201,7 +199,30 @@ def write_bag(bag_dir: Path, names: Sequence[str], joint_t_ns: NDArray[np.int64]
                                   v1=float(s.v1), v2=float(s.v2),
                                   saturated=np.asarray(s.saturated, dtype=bool),
                                   compute_time=float(s.compute_time))
-                writer.write(c_status, t_ns, bytes(store.serialize_cdr(msg, STATUS_TYPE)))
+                write(STATUS, t_ns, bytes(store.serialize_cdr(msg, STATUS_TYPE)))
+
+
+@contextmanager
+def _open_writer(bag_dir: Path, topics: Sequence[tuple[str, str]]
+                 ) -> Iterator[Callable[[str, int, bytes], None]]:
+    """``write(topic, t_ns, cdr_bytes)`` into a new MCAP bag: through ``arm_runtime.bag``
+    (offered QoS and type hashes as the ROS graph's recorder stores them) when it is
+    installed, else through rosbags directly."""
+    runtime_bag: Any = None
+    with suppress(ImportError):
+        runtime_bag = importlib.import_module("arm_runtime.bag")
+    if runtime_bag is not None:
+        # Headless: nothing to protect against a crash mid-run, so no periodic flushes.
+        with runtime_bag.BagWriter(bag_dir, storage="mcap", flush_period_s=1e9) as bag:
+            for topic, type_name in topics:
+                bag.add_topic(topic, type_name)
+            yield bag.write
+        return
+    store = typestore()
+    with Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {topic: writer.add_connection(topic, type_name, typestore=store)
+                       for topic, type_name in topics}
+        yield lambda topic, t_ns, data: writer.write(connections[topic], t_ns, data)
 
 
 @dataclass

@@ -127,28 +127,40 @@ def _shade_modes(ax: Any, data: BagData, t_end: float) -> None:
                    label=mode if mode not in [m for _, m in spans[:i]] else None)
 
 
-def plot_bag(bag_dir: Path, out_dir: Path, model: ArmModel, prefix: str = "",
-             title: str = "") -> list[Path]:
+def plot_bag(bag_dir: Path, out_dir: Path, model: ArmModel | None = None, prefix: str = "",
+             title: str = "", data: BagData | None = None) -> list[Path]:
     """Figures like Lai 2011 Figs. 3-6 from the bag: energy E and E0 with the torques, and the
-    link angles, each with the controller mode shaded. Returns the PNG paths."""
+    link angles, each with the controller mode shaded. Returns the PNG paths.
+
+    Without a model, E and E0 come from the status topic (E0 = E - (E - E0)) and the active
+    joints are those with a nonzero effort somewhere."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    data = read_bag(Path(bag_dir))
+    data = data or read_bag(Path(bag_dir))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = data.joint_t
-    energy = model.energy(data.position, data.velocity)
-    active = list(model.active_index)
+    n = data.position.shape[1]
+    if model is not None:
+        energy_t, energy = t, model.energy(data.position, data.velocity)
+        e0 = model.upright_energy
+        active = [int(j) for j in model.active_index]
+    else:
+        energy_t = np.array([s.t_ns * 1e-9 for s in data.statuses])
+        energy = np.array([s.energy for s in data.statuses])
+        e0 = float(np.median([s.energy - s.energy_error for s in data.statuses])) if \
+            data.statuses else float("nan")
+        active = [j for j in range(n) if np.any(data.effort[:, j] != 0)] or list(range(n))
     paths = []
 
     fig, axes = plt.subplots(1 + len(active), 1, figsize=(8, 2.2 * (1 + len(active))),
                              sharex=True)
     _shade_modes(axes[0], data, float(t[-1]))
-    axes[0].plot(t, energy, "k", lw=1, label="E")
-    axes[0].axhline(model.upright_energy, color="r", ls="--", lw=1, label="E0")
+    axes[0].plot(energy_t, energy, "k", lw=1, label="E")
+    axes[0].axhline(e0, color="r", ls="--", lw=1, label="E0")
     axes[0].set_ylabel("energy (J)")
     axes[0].legend(loc="lower right", fontsize=7, ncol=5)
     for ax, j in zip(axes[1:], active, strict=True):
@@ -164,7 +176,8 @@ def plot_bag(bag_dir: Path, out_dir: Path, model: ArmModel, prefix: str = "",
     plt.close(fig)
     paths.append(path)
 
-    fig, axes = plt.subplots(model.n, 1, figsize=(8, 2.0 * model.n), sharex=True)
+    fig, axes_grid = plt.subplots(n, 1, figsize=(8, 2.0 * n), sharex=True, squeeze=False)
+    axes = list(axes_grid[:, 0])
     for j, ax in enumerate(axes):
         _shade_modes(ax, data, float(t[-1]))
         ax.plot(t, data.position[:, j], lw=0.8)

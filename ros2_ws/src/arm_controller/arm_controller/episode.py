@@ -261,7 +261,8 @@ def run_episode(model: ArmModel, controller: Controller, x0: Sequence[float],
                 config: EpisodeConfig, out_dir: Path, plant: PlantOptions | None = None,
                 plots: bool = True) -> dict[str, Any]:
     """Simulate, record DIR/bag, summarize the bag into DIR/summary.json, plot DIR/*.png."""
-    from .bag_report import plot_bag, summarize_bag
+    from .bag_io import read_bag
+    from .bag_report import plot_bag, summarize
 
     plant = plant or PlantOptions()
     out_dir = Path(out_dir)
@@ -271,7 +272,8 @@ def run_episode(model: ArmModel, controller: Controller, x0: Sequence[float],
     out_dir.mkdir(parents=True, exist_ok=True)
     result = simulate(model, controller, x0, config, plant)
     record(result, bag_dir)
-    summary = summarize_bag(bag_dir, model, torque_limits=plant.torque_limits)
+    data = read_bag(bag_dir)
+    summary = summarize(data, model, torque_limits=plant.torque_limits)
     compute = result.compute_time
     summary.update({
         "x0": [float(v) for v in x0],
@@ -289,7 +291,7 @@ def run_episode(model: ArmModel, controller: Controller, x0: Sequence[float],
     })
     write_json(out_dir / "summary.json", summary)
     if plots:
-        plot_bag(bag_dir, out_dir, model)
+        plot_bag(bag_dir, out_dir, model, data=data)
     return summary
 
 

@@ -114,6 +114,18 @@ def _pumping_rate(model: ArmModel, eta2: float) -> float:
     return eta2 * abs(err) * float(gin[0, 0])
 
 
+def _longest_interval(summary: dict[str, Any], mode: str) -> float:
+    """Longest stay in ``mode`` (s) from the transitions of a summary."""
+    transitions = summary["transitions"]
+    longest = 0.0
+    for i, tr in enumerate(transitions):
+        if tr["to"] == mode:
+            end = (transitions[i + 1]["time"] if i + 1 < len(transitions)
+                   else summary["duration_s"])
+            longest = max(longest, end - tr["time"])
+    return longest
+
+
 def _fmt(value: Any, digits: int = 2) -> str:
     if value is None:
         return "never"
@@ -300,7 +312,8 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       "conditions re-evaluated every step (`paper` policy), the first pumping torque changes "
       "F3 faster than a sampled (13) can cancel, |x6| exceeds 1e-6 within one 1 ms step, and the "
       "state is back in Sigma11 where tau1 = 0. Table 1, `paper`: "
-      f"{s1['transition_count']} mode changes, the pumping mode lasted one step each time, "
+      f"{s1['transition_count']} mode changes, the longest pumping interval lasted "
+      f"{_longest_interval(s1, 'pumping') * 1e3:.0f} ms, "
       f"E - E0 at the end {s1['final_energy_error']:.1f} J "
       f"(E0 = {ArmModel.from_preset('lai2011_table1').upright_energy:.2f} J). "
       "In continuous time the residual would vanish, so the paper's Simulink run may have stayed "
@@ -313,7 +326,8 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
     w("While E < E0, tau1 = -eta2 (E - E0) x4 is *negative damping* of link 1 with rate "
       "eta2 abs(E - E0) (M^-1)_11. At x0 that rate is "
       f"{pump['lai2011_table1']:.0f} 1/s for Table 1 and {pump['lai2011_table2']:.0f} 1/s for "
-      "Table 2, so the link-1 velocity explodes within milliseconds: with hysteresis (Table 1, "
+      f"Table 2: while E is far below E0 the link-1 velocity grows e-fold every "
+      f"{1e3 / pump['lai2011_table1']:.1f} ms (Table 1). With hysteresis (Table 1, "
       f"`latched`, unlimited) pumping takes {pump_time} s "
       f"(the paper: 19.32 - 15.85 = 3.47 s) but the "
       f"peak torques are {lat['peak_effort'][0]:.0f} N m and {lat['peak_effort'][1]:.0f} N m. "
@@ -333,6 +347,7 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       + "; ".join(f"{tr['time']:.2f} s {tr['from'] or 'start'} -> {tr['to']}"
                   for tr in lat["transitions"]) + ").\n")
     w("## Torque-limited controller (issue 7)\n")
-    w("A controller that meets the paper's claims within the torque limits is documented in "
-      "[torque-limited.md](torque-limited.md).\n")
+    w("The printed law does not meet the paper's torque claims (above). The `torque_limited` "
+      "controller of issue 7, designed for the 30 / 40 N m limits, and its measurements are "
+      "documented in [torque-limited.md](torque-limited.md).\n")
     return "\n".join(out) + "\n"
