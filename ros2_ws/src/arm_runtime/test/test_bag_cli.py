@@ -170,3 +170,16 @@ def test_topic_echo_once_and_list(spawn: Any, armctl: Any, dds_env: Any) -> None
         armctl("topic", "list", "-t"), env=dds_env, capture_output=True, text=True, timeout=30
     )
     assert "/chatter [std_msgs/msg/String]" in listing.stdout.splitlines()
+
+
+@pytest.mark.dds
+def test_node_and_service_list(spawn: Any, probe: Any, armctl: Any, dds_env: Any) -> None:
+    spawn(probe("server", "-r", "__ns:=/sim")).read_json(want="ready")
+    nodes = subprocess.run(
+        armctl("node", "list"), env=dds_env, capture_output=True, text=True, timeout=30
+    )
+    assert nodes.stdout.splitlines() == ["/sim/probe"]  # from ros_discovery_info
+    services = subprocess.run(
+        armctl("service", "list", "-t"), env=dds_env, capture_output=True, text=True, timeout=30
+    )
+    assert "/sim/set_state [arm_interfaces/srv/SetState]" in services.stdout.splitlines()

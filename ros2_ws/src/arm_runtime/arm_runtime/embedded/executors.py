@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+import weakref
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
@@ -345,18 +346,22 @@ class MultiThreadedExecutor(Executor):
         return True
 
 
-_global_executor: SingleThreadedExecutor | None = None
+_global_executors: weakref.WeakKeyDictionary[Context, SingleThreadedExecutor] = (
+    weakref.WeakKeyDictionary()
+)
 
 
-def get_global_executor() -> SingleThreadedExecutor:
-    global _global_executor
-    if _global_executor is None or _global_executor.context is not get_default_context():
-        _global_executor = SingleThreadedExecutor()
-    return _global_executor
+def get_global_executor(context: Context | None = None) -> SingleThreadedExecutor:
+    """The executor ``rclpy.spin*`` use (one per context; rclpy has one for the default)."""
+    ctx = context or get_default_context()
+    executor = _global_executors.get(ctx)
+    if executor is None:
+        executor = _global_executors[ctx] = SingleThreadedExecutor(context=ctx)
+    return executor
 
 
 def _with_node(node: Node, executor: Executor | None, action: Callable[[Executor], None]) -> None:
-    chosen = executor or get_global_executor()
+    chosen = executor or get_global_executor(node.context)
     added = chosen.add_node(node)
     try:
         action(chosen)

@@ -250,7 +250,9 @@ def _check_numeric_seq(field: str, base: str, length: int, bounded: bool) -> Val
             try:
                 out = np.array(value, dtype=dtype)
             except OverflowError as exc:
-                raise FieldValueError(f"The '{field}' field has values out of range for {base}") from exc
+                raise FieldValueError(
+                    f"The '{field}' field has values out of range for {base}"
+                ) from exc
         elif isinstance(value, bytes | bytearray) and dtype == np.uint8:
             out = np.frombuffer(bytes(value), dtype=np.uint8).copy()
         else:
