@@ -23,10 +23,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from arm_runtime.embedded.dds import ensure_dds_config
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int32, int64, sequence, uint32, uint64
-
-from arm_runtime.embedded.dds import ensure_dds_config
 
 JOINTS = ["shoulder", "elbow"]
 
