@@ -165,7 +165,8 @@ def test_seam_prefers_real_rclpy_and_honours_override(tmp_path: Path) -> None:
         "spin_once = spin_until_future_complete = init\n",
         "rclpy/node.py": "class Node:\n    FAKE = True\n",
         "rclpy/qos.py": "QoSProfile = ReliabilityPolicy = DurabilityPolicy = object\n"
-        "HistoryPolicy = LivelinessPolicy = object\nqos_profile_sensor_data = qos_profile_system_default = 1\n"
+        "HistoryPolicy = LivelinessPolicy = object\n"
+        "qos_profile_sensor_data = qos_profile_system_default = 1\n"
         "qos_profile_services_default = qos_profile_parameters = 1\n",
         "rclpy/executors.py": "SingleThreadedExecutor = MultiThreadedExecutor = object\n"
         "class ExternalShutdownException(Exception): pass\n",
