@@ -120,3 +120,15 @@ def test_malformed_bytes_raise_serialization_error() -> None:
         deserialize(b"\x00\x01\x00\x00\xff\xff\x00\x00", "std_msgs/msg/String")
     with pytest.raises(SerializationError):
         deserialize(b"\x07", "std_msgs/msg/String")
+
+
+def test_in_place_mutation_is_caught_at_serialization() -> None:
+    Multi = get_message("std_msgs/msg/Float64MultiArray")
+    msg = Multi()
+    msg.layout.dim.append(5)
+    with pytest.raises(FieldTypeError, match=r"'dim\[\]' field .* \(at layout.dim of"):
+        serialize(msg)
+    js = get_message("sensor_msgs/msg/JointState")()
+    js.name.append(3)
+    with pytest.raises(FieldTypeError, match=r"'name\[\]' field must be of type 'str'"):
+        serialize(js)

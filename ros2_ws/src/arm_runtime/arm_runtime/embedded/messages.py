@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import array
 import math
+import struct
 from collections.abc import Callable, Iterator, Mapping
 from functools import cache
 from typing import Any, ClassVar, cast
@@ -499,12 +500,34 @@ def type_name_of(msg_or_cls: Any) -> str:
     return name
 
 
+def validate(msg: Message, _path: str = "", _root: str = "") -> None:
+    """Re-check every field (lists mutated in place bypass assignment checks)."""
+    root = _root or msg._type_name
+    for name in msg._fields:
+        value = getattr(msg, name)
+        try:
+            msg._validators[name](value)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{exc} (at {_path}{name} of {root})") from None
+        if isinstance(value, Message):
+            validate(value, f"{_path}{name}.", root)
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                if isinstance(item, Message):
+                    validate(item, f"{_path}{name}[{i}].", root)
+
+
 def serialize(msg: Message) -> bytes:
-    """XCDR1 little-endian bytes (with the 4-byte encapsulation, padded to a multiple of 4)."""
+    """XCDR1 little-endian bytes (with the 4-byte encapsulation, padded to a multiple of 4).
+
+    A message that cannot be encoded (e.g. a list field appended to with a wrong element) raises
+    the ``FieldTypeError``/``FieldValueError`` naming the field.
+    """
     type_name = msg._type_name
     try:
         raw = registry().store.serialize_cdr(msg, type_name, little_endian=True)
-    except (AttributeError, TypeError, ValueError) as exc:
+    except (AttributeError, TypeError, ValueError, struct.error) as exc:
+        validate(msg)  # raises the precise field error
         raise SerializationError(f"cannot serialize {type_name}: {exc}") from exc
     data = raw.tobytes()
     pad = -len(data) % 4
