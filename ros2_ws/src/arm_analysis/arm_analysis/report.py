@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -199,6 +199,12 @@ def answer_query(model_source: str, passive_joints: Sequence[int] | None = None,
     if "vibration" in chosen:
         flexible = _cached_flexible(model_source, passive, gravity, all_links_flexible)
         vibration = vibration_test(flexible, x[: model.n], rtol)
+        notes = [vibration.remark] if vibration.remark else []
+        if np.any(x[model.n:]):
+            notes.append("velocities ignored: eq. (11) drops Coriolis/centrifugal terms")
+        if model.params.gravity != 0.0:
+            notes.append("gravity ignored: the assumed-modes model (11) has none")
+        vibration = replace(vibration, remark="; ".join(notes))
     return ControllabilityReport(model.params.name, model.passive_joints, model.params.gravity,
                                  tuple(float(v) for v in x), tuple(chosen), linear, stlc,
                                  vibration, skipped)

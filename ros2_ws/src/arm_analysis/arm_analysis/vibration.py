@@ -159,8 +159,9 @@ def vibration_test(model: FlexibleArmModel, q: ArrayLike,
     omega, alpha = modal_reachability(minv_ff, minv_fa, stiffness)
     remark = ""
     if 1 in model.passive_joints:
-        remark = ("joint 1 is passive: the rigid arm is not STLC, so the paper calls rank Gamma "
-                  "'uncertain and meaningless' here (Chen 2007 sec. 4.2 and 5); shown anyway")
+        remark = ("joint 1 is passive: the horizontal rigid arm is not STLC, so the paper calls "
+                  "rank Gamma 'uncertain and meaningless' here (Chen 2007 sec. 4.2 and 5); "
+                  "shown anyway")
     return VibrationResult(tuple(float(v) for v in angles), model.passive_joints,
                            {int(k): str(v) for k, v in model.boundary.items()}, model.n_flexible,
                            rank, tuple(float(s) for s in sv), tolerance,
