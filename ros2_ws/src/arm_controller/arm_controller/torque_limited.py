@@ -192,9 +192,9 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
         if not jac or jx is None or ju is None:
             return res, None
         du = bounds * (1.0 - th ** 2)
-        rows: list[Array] = []
-        cols: list[Array] = []
-        vals: list[Array] = []
+        rows: list[NDArray[Any]] = []
+        cols: list[NDArray[Any]] = []
+        vals: list[NDArray[Any]] = []
         # d defect_k / d X_{k+1} = I for k <= N-2
         kk = k_idx[:-1]
         rows.append(r6[kk].ravel())
@@ -344,7 +344,7 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
 
 
 def estimate_roa_level(model: ArmModel, gain: Array, p: Array, limits: Array,
-                       levels: Sequence[float], directions: int = 32, duration: float = 3.0,
+                       levels: Sequence[float] | Array, directions: int = 32, duration: float = 3.0,
                        dt: float = 2e-3) -> float:
     """The largest level c (from ``levels``) such that the *saturated* LQR u = sat(-K x)
     brings every sampled state on x^T P x = c to the upright (x^T P x < 1e-4 c at the end).
@@ -399,9 +399,6 @@ class _Setup:
     """Everything computed once per (model, limits, parameters): gains, plan, ROA level."""
 
     def __init__(self, model: ArmModel, params: Mapping[str, Any], limits: Array) -> None:
-        if model.n != 3 or model.passive_joints != (2,):
-            raise ControllerError(f"model: torque_limited needs a 3-link arm with passive "
-                                  f"joint 2 (got n={model.n}, passive={model.passive_joints})")
         self.model = model
         margin = _positive(params, "margin", 1.0)
         dt = _positive(params, "plan_dt", 0.01)
@@ -440,6 +437,9 @@ _SETUP_CACHE: dict[tuple[Any, ...], _Setup] = {}
 
 
 def _setup_for(model: ArmModel, params: Mapping[str, Any], limits: Array) -> _Setup:
+    if model.n != 3 or model.passive_joints != (2,):
+        raise ControllerError(f"model: torque_limited needs a 3-link arm with passive "
+                              f"joint 2 (got n={model.n}, passive={list(model.passive_joints)})")
     c = model.coefficients
     key = (c.a.tobytes(), c.beta.tobytes(), c.friction.tobytes(), limits.tobytes(),
            tuple(sorted((k, repr(v)) for k, v in params.items())))
