@@ -209,5 +209,32 @@ def linear_at_equilibrium(model: ArmModel, x: Array,
     same for the system (6) with accelerations as inputs.
     """
     require_equilibrium(model, x, "linear")
-    A, B = model.linearize(x[: model.n], x[model.n:])
+    A, B = equilibrium_linearization(model, x[: model.n])
     return linear_controllability(A, B, rtol)
+
+
+def equilibrium_linearization(model: ArmModel, q: Array) -> tuple[Array, Array]:
+    """(A, B) of Chen 2007 eq. (3) (torque inputs) at the equilibrium (q, 0), in closed form.
+
+    At rest with the holding torque, tau - C - G = 0, so the derivative of M^-1 multiplies
+    zero and the Coriolis terms are quadratic in dq: only gravity and friction survive,
+
+        A = [[0, I], [-M^-1 dG/dq, -M^-1 F]],   B = [[0], [M^-1 E_a]],
+        dG/dq = -S^T diag(beta_j cos phi_j) S   (G = S^T (-beta_j sin phi_j), phi = S q).
+
+    Equal to ``ArmModel.linearize`` (complex step) to rounding -- tested -- at a fraction of
+    the cost. The caller checks that q is an equilibrium.
+    """
+    n = model.n
+    c = model.coefficients
+    chain = np.tril(np.ones((n, n)))
+    phi = np.cumsum(q)
+    d_gravity = -(chain.T * (c.beta * np.cos(phi))) @ chain
+    inverse = np.linalg.inv(model.mass_matrix(q))
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -inverse @ d_gravity
+    a[n:, n:] = -inverse * c.friction
+    b = np.zeros((2 * n, len(model.active_joints)))
+    b[n:, :] = inverse[:, model.active_index]
+    return a, b

@@ -41,7 +41,13 @@ from numpy.typing import NDArray
 
 from . import lie
 from .errors import QueryError
-from .linear import DEFAULT_RTOL, LinearControllability, controllability_matrix, numerical_rank
+from .linear import (
+    DEFAULT_RTOL,
+    LinearControllability,
+    controllability_matrix,
+    equilibrium_linearization,
+    numerical_rank,
+)
 from .models import require_equilibrium
 
 Array = NDArray[np.floating[Any]]
@@ -413,7 +419,7 @@ def stlc_test(model: ArmModel, x: Array, depth: int = DEFAULT_DEPTH,
     g_rank = (_rank_tolerance(np.array([b.value for b in extra]), rtol)[0]
               if np.abs([b.value for b in extra]).max() > tolerance else 0)
     strong = StrongAccessibility(k_star, g_rank, model.n - m, tuple(extra[: m * m]))
-    A, B = model.linearize(x[: model.n], x[model.n:])
+    A, B = equilibrium_linearization(model, x[: model.n])
     ctrb = controllability_matrix(A, B)
     if linear is None:
         linear_rank, lin_tol = numerical_rank(np.linalg.svd(ctrb, compute_uv=False), rtol)

@@ -6,6 +6,7 @@ import pytest
 from arm_analysis.errors import NotAnEquilibriumError, QueryError
 from arm_analysis.linear import (
     controllability_matrix,
+    equilibrium_linearization,
     linear_at_equilibrium,
     linear_controllability,
     pbh_test,
@@ -101,3 +102,20 @@ def test_bad_matrices_are_rejected() -> None:
         linear_controllability(np.array([[np.nan]]), np.ones((1, 1)))
     with pytest.raises(QueryError, match="rtol"):
         linear_controllability(np.eye(2), np.ones((2, 1)), rtol=2.0)
+
+
+@pytest.mark.parametrize(("preset", "passive", "gravity", "q"), [
+    ("chen2007_table1", [1], False, (0.3, -1.2, 2.0)),
+    ("chen2007_table1", [3], False, (1.0, 0.4, -0.7)),
+    ("lai2011_table1", None, True, (0.0, 0.0, 0.0)),
+    ("lai2011_table1", None, True, (np.pi, 0.0, 0.0)),      # hanging
+    ("lai2011_table2", None, True, (0.0, np.pi, 0.0)),      # links 2-3 folded down
+])
+def test_closed_form_linearization_equals_complex_step(preset: str, passive: list[int] | None,
+                                                       gravity: bool,
+                                                       q: tuple[float, ...]) -> None:
+    model = build_model(preset, passive, gravity)
+    A, B = equilibrium_linearization(model, np.array(q))
+    A_ref, B_ref = model.linearize(np.array(q), np.zeros(3))
+    np.testing.assert_allclose(A, A_ref, rtol=1e-10, atol=1e-10 * np.abs(A_ref).max())
+    np.testing.assert_allclose(B, B_ref, rtol=1e-12, atol=1e-14)
