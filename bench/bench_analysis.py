@@ -59,9 +59,9 @@ def main() -> None:
     ours_lin = best_of(lambda: linear_at_equilibrium(lai, x0), 5, 200)
     ours_query = best_of(lambda: answer_query("lai2011_table1", None, True, [], ["linear"]),
                          5, 200)
-    row("linear: core (linearize+Kalman+SVD+PBH)", ours_lin, base_lin_model, "< 1 ms")
+    row("linear: core (closed-form A,B+Kalman+SVD+PBH)", ours_lin, base_lin_model, "< 1 ms")
     row("linear: answer_query(tests=['linear'])", ours_query, base_lin_model, "< 1 ms")
-    row("  (baseline without linearize)", base_lin, base_lin, "-")
+    row("  (baseline without model.linearize)", base_lin, base_lin, "-")
 
     x = np.array([0.0, 0.5, 0.7, 0.0, 0.0, 0.0])
     for passive in (3, 2, 1):

@@ -108,6 +108,8 @@ def _run_map(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     stem = f"{model.params.name}_passive{''.join(map(str, model.passive_joints))}"
+    if args.all_flexible:
+        stem += "_all_flexible"
     results: dict[str, Any] = {}
     if args.what in ("vibration", "both"):
         flex = flexible_model(model.params, args.all_flexible)

@@ -292,6 +292,27 @@ def _section5_rows() -> list[Row]:
     return rows
 
 
+def _section5_rigid_row() -> Row:
+    base = build_model(PRESET, [3], False).params
+    four = base.with_changes(links=(*base.links[:2], base.links[1], base.links[2]),
+                             passive_joints=(4,))
+    rng = np.random.default_rng(SEED + 4)
+    parts = []
+    agrees = True
+    for passive in range(1, 5):
+        model = ArmModel(four.with_changes(passive_joints=(passive,)))
+        counts: dict[str, int] = {}
+        for q in _random_angles(rng, 20, 4):
+            verdict = stlc_test(model, _rest(q)).verdict
+            counts[verdict] = counts.get(verdict, 0) + 1
+        parts.append(f"joint {passive} passive: {counts}")
+        agrees &= counts == ({"not_stlc": 20} if passive == 1 else {"stlc": 20})
+    return Row("Section 5 (after Kobayashi & Yoshikawa): with one passive joint the N-link "
+               "horizontal arm is controllable unless joint 1 is passive", "sec. 5",
+               "rigid 4-link arm (links 1, 2, 2, 3 of Table 1), STLC verdicts at 20 random "
+               "equilibria per placement: " + "; ".join(parts), "agrees" if agrees else "partly")
+
+
 def _bc_row() -> Row:
     parts = []
     for passive in (3, 2):
@@ -319,6 +340,7 @@ def write_report(out_dir: Path) -> Path:
     rows.append(_bc_row())
     vib_rows, vib_figs, _ = _vibration_rows(figures, data, grid)
     rows += vib_rows
+    rows.append(_section5_rigid_row())
     rows += _section5_rows()
     elapsed = time.perf_counter() - started
     path = out_dir / "reproduction-chen2007.md"
