@@ -290,6 +290,7 @@ def read_bag(bag_dir: Path) -> BagData:
             msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg.controller,
             msg.mode, msg.last_transition, msg.energy, msg.energy_error, msg.v1, msg.v2,
             tuple(bool(b) for b in msg.saturated), msg.compute_time))
+    statuses.sort(key=lambda s: s.t_ns)
     order = np.argsort(joint[:, 0], kind="stable")
     joint = joint[order]
     return BagData(names, joint[:, 0] * 1e-9, joint[:, 1:1 + n], joint[:, 1 + n:1 + 2 * n],

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from arm_model import ArmModel
 
+from .bag_io import read_bag
 from .bag_report import plot_bag
 from .base import make_controller
 from .episode import EpisodeConfig, PlantOptions, run_episode, simulate
@@ -161,6 +162,9 @@ def main(out_dir: Path) -> int:
                               PlantOptions(torque_limits=run.limits), plots=False)
         plot_bag(run_dir / "bag", figures, model, prefix=f"lai2011_{run.key}_",
                  title=run.label)
+        data = read_bag(run_dir / "bag")
+        error = model.energy(data.position, data.velocity) - model.upright_energy
+        summary["max_energy_error"] = float(np.max(error))
         summaries[run.key] = summary
         print(f"  {run.key}: balanced={summary['balanced']} "
               f"t_pump={summary['mode_entered_at']['pumping']} "
@@ -330,7 +334,10 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       f"{1e3 / pump['lai2011_table1']:.1f} ms (Table 1). With hysteresis (Table 1, "
       f"`latched`, unlimited) pumping takes {pump_time} s "
       f"(the paper: 19.32 - 15.85 = 3.47 s) but the "
-      f"peak torques are {lat['peak_effort'][0]:.0f} N m and {lat['peak_effort'][1]:.0f} N m. "
+      f"peak torques are {lat['peak_effort'][0]:.0f} N m and {lat['peak_effort'][1]:.0f} N m, "
+      f"and the sampled loop overshoots: max E - E0 = {lat['max_energy_error']:.1f} J "
+      f"({sens['max_energy_error']:.1f} J in the eta1 = 0.58 run), although V2 = (E - E0)^2/2 "
+      "is non-increasing for the continuous law (eq. (19); the tests check it at dt = 0.1 ms). "
       f"Saturated at 30/40 N m (Table 1, `latched`) the arm spins through the upright without "
       f"meeting Sigma2: balanced = {_fmt(lat_sat['balanced'])}, final E - E0 = "
       f"{lat_sat['final_energy_error']:.1f} J. For Table 2 the rate times dt is "
