@@ -25,6 +25,7 @@ setup(
             "service = arm_runtime.verbs.service:register",
             "node = arm_runtime.verbs.node:register",
             "bag = arm_runtime.verbs.bag:register",
+            "param = arm_runtime.verbs.param:register",
         ],
     },
 )

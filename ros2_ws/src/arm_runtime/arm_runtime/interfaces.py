@@ -27,6 +27,18 @@ EXTRA_DEFINITIONS: dict[str, str] = {
     "std_srvs/srv/Trigger": "---\nbool success\nstring message\n",
     "std_srvs/srv/Empty": "---\n",
     "std_srvs/srv/SetBool": "bool data\n---\nbool success\nstring message\n",
+    # Parameter services (ros2/rcl_interfaces), references spelled out for the parser.
+    "rcl_interfaces/srv/ListParameters": "uint64 DEPTH_RECURSIVE=0\nstring[] prefixes\n"
+    "uint64 depth\n---\nrcl_interfaces/ListParametersResult result\n",
+    "rcl_interfaces/srv/GetParameters": "string[] names\n---\n"
+    "rcl_interfaces/ParameterValue[] values\n",
+    "rcl_interfaces/srv/SetParameters": "rcl_interfaces/Parameter[] parameters\n---\n"
+    "rcl_interfaces/SetParametersResult[] results\n",
+    "rcl_interfaces/srv/SetParametersAtomically": "rcl_interfaces/Parameter[] parameters\n---\n"
+    "rcl_interfaces/SetParametersResult result\n",
+    "rcl_interfaces/srv/DescribeParameters": "string[] names\n---\n"
+    "rcl_interfaces/ParameterDescriptor[] descriptors\n",
+    "rcl_interfaces/srv/GetParameterTypes": "string[] names\n---\nuint8[] types\n",
 }
 
 

@@ -183,3 +183,22 @@ def test_node_and_service_list(spawn: Any, probe: Any, armctl: Any, dds_env: Any
         armctl("service", "list", "-t"), env=dds_env, capture_output=True, text=True, timeout=30
     )
     assert "/sim/set_state [arm_interfaces/srv/SetState]" in services.stdout.splitlines()
+
+
+@pytest.mark.dds
+def test_param_verbs(spawn: Any, probe: Any, armctl: Any, dds_env: Any) -> None:
+    spawn(probe("server")).read_json(want="ready")
+
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            armctl("param", *args), env=dds_env, capture_output=True, text=True, timeout=30
+        )
+
+    assert run("list", "/probe").stdout.splitlines() == ["  use_sim_time"]
+    assert run("get", "/probe", "use_sim_time").stdout == "Boolean value is: False\n"
+    assert run("set", "/probe", "use_sim_time", "true").stdout == "Set parameter successful\n"
+    assert run("get", "/probe", "use_sim_time").stdout == "Boolean value is: True\n"
+    wrong = run("set", "/probe", "use_sim_time", "3")
+    assert wrong.returncode == 1 and "is of type {BOOL}" in wrong.stdout
+    missing = run("get", "/nobody", "x", "--timeout", "0.5")
+    assert missing.returncode == 1 and "Node not found: /nobody" in missing.stderr

@@ -577,6 +577,10 @@ class Node:
             for name, value in overrides.items():
                 if name not in self._parameters:
                     self.declare_parameter(name, value)
+        if start_parameter_services:
+            from arm_runtime.embedded.parameter_service import ParameterService
+
+            self._parameter_service = ParameterService(self)
         # Graph announcement (ros_discovery_info) is optional; see arm_runtime.embedded.graph.
         from arm_runtime.embedded import graph
 

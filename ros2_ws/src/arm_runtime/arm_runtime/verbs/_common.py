@@ -19,7 +19,9 @@ def cli_node(name: str) -> Iterator[Any]:
     """An initialized context and one node; shut down on exit (also on Ctrl-C)."""
     context = api.Context()
     api.init(args=[], context=context)
-    node = api.Node(f"_armctl_{name}_{os.getpid()}", context=context)
+    node = api.Node(
+        f"_armctl_{name}_{os.getpid()}", context=context, start_parameter_services=False
+    )
     try:
         yield node
     finally:
