@@ -1,0 +1,321 @@
+"""The node graph across real processes over loopback DDS (embedded runtime).
+
+* the whole graph (``armctl launch arm_bringup swingup``) swings the arm up to balance in
+  lockstep, at the same instant as the headless episode; its bag is checked with rosbags
+  alone (topics, types, counts, rates); a service call comes from a separate process;
+* two lockstep runs write byte-identical bags;
+* killing the controller makes the sim's watchdog zero the torque (one warning), and a
+  restarted controller takes over again;
+* malformed commands (wrong length, NaN, inf) are rejected with a warning and never reach
+  the integrator.
+
+Every test has its own ROS_DOMAIN_ID and the runtime's shipped loopback Cyclone config.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from arm_runtime.embedded.dds import loopback_config_path
+
+pytestmark = pytest.mark.dds
+
+_ids = itertools.count()
+ARMCTL = [sys.executable, "-m", "arm_runtime.cli"]
+
+
+def _domain() -> int:
+    # Distinct per test and per pytest process, away from the runtime tests' formula.
+    return 150 + (os.getpid() * 13 + next(_ids) * 5) % 80
+
+
+@pytest.fixture
+def env() -> dict[str, str]:
+    out = dict(os.environ)
+    out.update(ROS_DOMAIN_ID=str(_domain()), CYCLONEDDS_URI=loopback_config_path().as_uri(),
+               ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1")
+    return out
+
+
+class Procs:
+    """Processes of one test, each in its own group, killed at the end."""
+
+    def __init__(self, env: dict[str, str], logs: Path) -> None:
+        self.env, self.logs = env, logs
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        logs.mkdir(parents=True, exist_ok=True)
+
+    def start(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
+        log = open(self.logs / f"{name}.log", "a")  # noqa: SIM115 - the child owns it
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                text=True, start_new_session=True)
+        log.close()
+        self.procs[name] = proc
+        return proc
+
+    def node(self, name: str, package: str, executable: str, *params: str) -> None:
+        args = [a for p in params for a in ("-p", p)]
+        self.start(name, [*ARMCTL, "run", package, executable, "--ros-args", *args])
+
+    def kill(self, name: str) -> None:
+        proc = self.procs[name]
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+
+    def log(self, name: str) -> str:
+        return (self.logs / f"{name}.log").read_text()
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + 5
+        for proc in self.procs.values():
+            try:
+                proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+
+
+@pytest.fixture
+def procs(env: dict[str, str], tmp_path: Path) -> Iterator[Procs]:
+    group = Procs(env, tmp_path / "logs")
+    try:
+        yield group
+    finally:
+        group.close()
+
+
+class Probe:
+    """An in-process node of the test's domain: joint states in, commands and services out."""
+
+    def __init__(self, domain: int) -> None:
+        from arm_runtime.embedded import api
+
+        self.api = api
+        self.context = api.Context()
+        api.init(args=[], context=self.context, domain_id=domain)
+        self.node = api.Node(f"probe_{os.getpid()}", context=self.context)
+        self.executor = api.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.states: list[Any] = []
+        self.node.create_subscription(api.get_message("sensor_msgs/msg/JointState"),
+                                      "/joint_states", self.states.append, 100)
+        self.Array = api.get_message("std_msgs/msg/Float64MultiArray")
+        self.commands = self.node.create_publisher(self.Array, "/effort_controller/commands",
+                                                   10)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, name: str, type_name: str, **fields: Any) -> Any:
+        srv = self.api.get_service(type_name)
+        client = self.node.create_client(srv, name)
+        assert client.wait_for_service(timeout_sec=30.0), f"no service {name}"
+        future = client.call_async(srv.Request(**fields))
+        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+        assert future.done(), f"no answer from {name}"
+        return future.result()
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def probe(env: dict[str, str]) -> Iterator[Probe]:
+    p = Probe(int(env["ROS_DOMAIN_ID"]))
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def _launch(env: dict[str, str], out: Path, *sets: str, plots: bool = False,
+            timeout: float = 240.0) -> subprocess.Popen[str]:
+    argv = [*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out),
+            "--timeout", str(timeout), *[a for s in sets for a in ("--set", s)]]
+    if not plots:
+        argv.append("--no-plots")
+    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+
+
+def _finish(proc: subprocess.Popen[str], timeout: float) -> str:
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+        raise AssertionError(f"armctl launch did not finish in {timeout} s:\n{out}") from None
+    return out
+
+
+def _read_bag_with_rosbags(bag: Path) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of the bag, decoded by rosbags only (types from the bag's own schemas)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out: dict[str, list[tuple[int, Any]]] = {}
+    with Reader(bag) as reader:
+        for conn in reader.connections:
+            if conn.msgtype not in store.types:
+                store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
+        for conn, t_ns, raw in reader.messages():
+            out.setdefault(conn.topic, []).append(
+                (t_ns, store.deserialize_cdr(raw, conn.msgtype)))
+        types = {c.topic: c.msgtype for c in reader.connections}
+    out["__types__"] = [(0, types)]
+    return out
+
+
+def _headless_balance_time() -> float:
+    """The same controller and plant in one process (arm_controller.episode)."""
+    from arm_controller.base import make_controller
+    from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_model import ArmModel
+
+    model = ArmModel.from_source("lai2011_table1")
+    ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
+    result = simulate(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
+                      EpisodeConfig(duration=26.0, record_every=1000),
+                      PlantOptions(torque_limits=(30.0, 40.0)))
+    return next(tr.time for tr in result.transitions if tr.to_mode == "balance")
+
+
+def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    launch = _launch(env, out, plots=True)
+    # A client in a separate process while the graph runs.
+    call = subprocess.run(
+        [*ARMCTL, "service", "call", "--timeout", "60", "/arm_analysis/controllability",
+         "arm_interfaces/srv/Controllability",
+         "{model: lai2011_table1, gravity: true, tests: [linear]}"],
+        env=env, capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [*ARMCTL, "service", "call", "--timeout", "30", "/arm_analysis/controllability",
+         "arm_interfaces/srv/Controllability", "{model: no_such_arm}"],
+        env=env, capture_output=True, text=True, timeout=60)
+    text = _finish(launch, 240)
+    assert launch.returncode == 0, text
+    assert call.returncode == 0, call.stderr
+    assert "success: true" in call.stdout and "linearly_controllable: true" in call.stdout
+    assert "state_dimension: 6" in call.stdout and "linear_rank: 6" in call.stdout
+    assert bad.returncode == 0 and "success: false" in bad.stdout and "no_such_arm" in bad.stdout
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["balanced"] is True and summary["final_in_balance_region"] is True
+    # Lockstep makes the graph the headless episode, to the millisecond.
+    assert summary["time_to_balance"] == pytest.approx(_headless_balance_time(), abs=1.5e-3)
+    assert summary["balance_held_s"] == pytest.approx(2.0, abs=1e-3)
+    assert max(summary["peak_effort"]) <= 40.0 and summary["peak_effort"][0] == 30.0
+    for png in ("energy_torques.png", "angles.png", "modes.png"):
+        assert (out / png).stat().st_size > 10_000
+
+    bag = _read_bag_with_rosbags(out / "bag")
+    assert bag["__types__"][0][1] == {
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
+        "/arm_controller/status": "arm_interfaces/msg/ControllerStatus",
+    }
+    states = bag["/joint_states"]
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in states]
+    end = stamps[-1]
+    assert stamps == [k * 1_000_000 for k in range(len(stamps))]      # every step, 1 kHz
+    assert end == round((summary["time_to_balance"] + 2.0) * 1e9)
+    assert [t for t, _ in states] == stamps                            # logged in sim time
+    assert list(states[0][1].name) == ["joint1", "joint2", "joint3"]
+    assert all(m.effort[1] == 0.0 for _, m in states)                  # passive joint
+    assert len(bag["/effort_controller/commands"]) == len(states)      # one answer per state
+    assert all(len(m.data) == 2 for _, m in bag["/effort_controller/commands"])
+    clock = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in bag["/clock"]]
+    assert clock == [k * 10_000_000 for k in range(len(clock))]       # 100 Hz of sim time
+    statuses = [m for _, m in bag["/arm_controller/status"]]
+    assert 50 * end / 1e9 <= len(statuses) <= 50 * end / 1e9 + 10     # 50 Hz + transitions
+    assert statuses[-1].mode == "balance" and statuses[0].controller == "lai2011"
+    assert all(m.compute_time > 0 for m in statuses)
+
+
+def test_two_lockstep_runs_write_identical_bags(env: dict[str, str], tmp_path: Path) -> None:
+    sets = ("graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false")
+    files = []
+    for run in ("a", "b"):
+        proc = _launch(env, tmp_path / run, *sets)
+        text = _finish(proc, 120)
+        assert "recorder finished" in text, text
+        files.append({p.name: p.read_bytes() for p in sorted((tmp_path / run / "bag").iterdir())})
+    assert sorted(files[0]) == sorted(files[1]) and len(files[0]) == 2   # .mcap + metadata
+    for name in files[0]:
+        assert files[0][name] == files[1][name], f"{name} differs between the runs"
+    counts = json.loads((tmp_path / "a" / "summary.json").read_text())["message_counts"]
+    assert counts["/joint_states"] == 1501 and counts["/effort_controller/commands"] == 1501
+
+
+def test_watchdog_zeroes_torque_when_the_controller_dies(procs: Procs, probe: Probe) -> None:
+    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.1")
+    procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
+
+    def effort_on() -> bool:
+        return bool(probe.states) and any(abs(e) > 1e-6 for e in probe.states[-1].effort)
+
+    probe.spin_until(effort_on, 60, "the controller's torque in /joint_states")
+    procs.kill("swingup")
+    killed = len(probe.states)
+    probe.spin_until(lambda: len(probe.states) > killed + 400, 10, "joint states")
+    tail = probe.states[-200:]
+    assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in tail)
+    assert procs.log("sim").count("watchdog:") == 1
+
+    procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
+    restarted = len(probe.states)
+    probe.spin_until(lambda: len(probe.states) > restarted and effort_on(), 60,
+                     "torque after the restart")
+    assert procs.log("sim").count("watchdog:") == 1
+
+
+def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
+    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.0")
+    probe.spin_until(lambda: len(probe.states) > 10, 60, "joint states")
+    assert probe.call("/sim_node/pause", "std_srvs/srv/SetBool", data=True).success
+    probe.commands.publish(probe.Array(data=[1.0, 2.0]))
+    time.sleep(0.3)
+    assert probe.call("/sim_node/step", "std_srvs/srv/Trigger").success
+    probe.spin_until(lambda: list(probe.states[-1].effort) == [1.0, 0.0, 2.0], 5, "step")
+    state = list(probe.states[-1].position) + list(probe.states[-1].velocity)
+    for bad in ([1.0], [1.0, 2.0, 3.0], [math.nan, 0.0], [0.0, math.inf], [-math.inf, 1.0]):
+        probe.commands.publish(probe.Array(data=bad))
+        time.sleep(0.2)
+        count = len(probe.states)
+        assert probe.call("/sim_node/step", "std_srvs/srv/Trigger").success
+        probe.spin_until(lambda c=count: len(probe.states) > c, 5, "step")
+        last = probe.states[-1]
+        assert list(last.effort) == [1.0, 0.0, 2.0]         # the last valid command
+        now = list(last.position) + list(last.velocity)
+        assert all(math.isfinite(v) for v in now) and now != state
+        state = now
+    assert "rejected command on /effort_controller/commands" in procs.log("sim")
+    assert "must hold 2 values" in procs.log("sim")
+    assert probe.call("/sim_node/set_state", "arm_interfaces/srv/SetState",
+                      position=[0.0, 0.0], velocity=[0.0, 0.0, 0.0]).success is False
+    reply = probe.call("/sim_node/set_state", "arm_interfaces/srv/SetState",
+                       position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0])
+    assert reply.success, reply.message
