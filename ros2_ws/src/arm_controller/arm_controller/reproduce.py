@@ -162,9 +162,15 @@ def main(out_dir: Path) -> int:
                               PlantOptions(torque_limits=run.limits), plots=False)
         plot_bag(run_dir / "bag", figures, model, prefix=f"lai2011_{run.key}_",
                  title=run.label)
+        # Largest E - E0 while the pumping law acts (first pumping entry to first balance entry).
         data = read_bag(run_dir / "bag")
         error = model.energy(data.position, data.velocity) - model.upright_energy
-        summary["max_energy_error"] = float(np.max(error))
+        entered = summary["mode_entered_at"]
+        begin = entered["pumping"] if entered["pumping"] is not None else math.inf
+        end = entered["balance"] if entered["balance"] is not None else math.inf
+        pumping = (data.joint_t >= begin) & (data.joint_t <= end)
+        summary["max_energy_error_pumping"] = (float(np.max(error[pumping])) if pumping.any()
+                                               else None)
         summaries[run.key] = summary
         print(f"  {run.key}: balanced={summary['balanced']} "
               f"t_pump={summary['mode_entered_at']['pumping']} "
@@ -208,6 +214,11 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       "controller at 1 kHz, x0 = [pi, 0, pi/8, 0, 0, 0], printed gains eta1 = 0.058, eta2 = 5.0, "
       "lambda1..3 = pi/6, lambda4 = 0.5 J, rho1 = 1e-4 rad, rho2 = 1e-6 rad/s, Q = I6, R = I2). "
       f"Wall time of the whole reproduction: {elapsed:.0f} s.\n")
+    w("Reproduce: `armctl reproduce lai2011 --out DIR` (about 4 min on a loaded 2-core "
+      "machine). Single runs: `armctl episode --preset lai2011_table1 --controller lai2011 "
+      "--duration 100 [--torque-limit 30,40] [--set policy=latched] [--set eta1=0.58] --out DIR` "
+      "writes DIR/summary.json, DIR/bag (MCAP) and the plots; `armctl sweep --points 20 --out "
+      "DIR` maps the success over q1(0) x q3(0).\n")
     w("## Verdict\n")
     w("| claim (Lai 2011 section 5) | paper | measured (Table 1, printed law, `paper` policy) "
       "| reproduced? |")
@@ -335,8 +346,10 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       f"`latched`, unlimited) pumping takes {pump_time} s "
       f"(the paper: 19.32 - 15.85 = 3.47 s) but the "
       f"peak torques are {lat['peak_effort'][0]:.0f} N m and {lat['peak_effort'][1]:.0f} N m, "
-      f"and the sampled loop overshoots: max E - E0 = {lat['max_energy_error']:.1f} J "
-      f"({sens['max_energy_error']:.1f} J in the eta1 = 0.58 run), although V2 = (E - E0)^2/2 "
+      f"and the sampled loop overshoots E0 while pumping: max E - E0 = "
+      f"{_fmt(lat['max_energy_error_pumping'], 1)} J "
+      f"({_fmt(sens['max_energy_error_pumping'], 1)} J in the eta1 = 0.58 run), although "
+      "V2 = (E - E0)^2/2 "
       "is non-increasing for the continuous law (eq. (19); the tests check it at dt = 0.1 ms). "
       f"Saturated at 30/40 N m (Table 1, `latched`) the arm spins through the upright without "
       f"meeting Sigma2: balanced = {_fmt(lat_sat['balanced'])}, final E - E0 = "
