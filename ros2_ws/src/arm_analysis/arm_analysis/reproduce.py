@@ -135,6 +135,8 @@ def _verdict_grid(passive: int, step: float = 10.0) -> tuple[dict[str, int], lis
             x = _rest(np.deg2rad([0.0, a, b]))
             result = stlc_test(model, x)
             counts[result.verdict] = counts.get(result.verdict, 0) + 1
+            if result.paper_condition and result.paper_condition["holds"]:
+                counts["paper_argument_holds"] = counts.get("paper_argument_holds", 0) + 1
             if result.verdict == "inconclusive":
                 inconclusive.append(f"({a:g}, {b:g})")
             g1fg2 = next(v for v in result.strong_accessibility.brackets
@@ -153,7 +155,9 @@ def _stlc_rows(figures: Path, data: Path, grid: Array) -> tuple[list[Row], list[
     singular_q2 = sorted({c[0] for c in form3.singular_configurations(limit=10**6)})
     rows.append(Row("Joint 3 passive: STLC at equilibria with x2 != n pi and x3 != n pi/2 "
                     "(Theorem 1)", "sec. 3.3",
-                    f"verdicts on the 10-degree grid of equilibria: {counts3}; inconclusive "
+                    f"verdicts on the 10-degree grid of equilibria: {counts3} (the last count: "
+                    "where the paper's own argument -- bad brackets are multiples of "
+                    "[g1,[f,g2]] -- holds, which includes q2 = 0, 180); inconclusive "
                     f"exactly where q2 in {q2_inc} deg. The second-order form "
                     "sum u_i u_j [g_i,[f,g_j]] is indefinite (-> STLC) on the whole 1-degree "
                     f"map except q2 in {[f'{v:g}' for v in singular_q2]} deg, where it is "
@@ -175,6 +179,7 @@ def _stlc_rows(figures: Path, data: Path, grid: Array) -> tuple[list[Row], list[
                     "the STLC is real but weak there",
                     "agrees" if counts2.get("not_stlc", 0) == 0 else "disagrees"))
     counts1, _, worst1 = _verdict_grid(1)
+    counts1.pop("paper_argument_holds", None)
     model1 = _model(1)
     access5 = accessibility(model1, _rest(np.array([0.0, 0.5, 0.7])), depth=5)
     rows.append(Row("Joint 1 passive: [g1,[f,g2]] = 0, condition (7) fails, not STLC",
@@ -388,6 +393,16 @@ def _markdown(rows: list[Row], stlc_figs: list[str], vib_figs: list[str],
     lines += [f"![{f}](figures/{f})" for f in stlc_figs]
     lines += ["", "## Deviations and notes", "",
               "- Eq. (10): M_fa = D_fa - D_fp D_pp^-1 D_pa (the printed D_pf is a misprint).",
+              "- Good/bad brackets: Sussmann's definition is used (bad: f an odd number of "
+              "times, every g_i an even number). The paper's variant (good iff "
+              "sum delta^i - delta^0 = 0) only names the two classes of brackets that can be "
+              "nonzero at rest; brackets outside them vanish there by homogeneity and are "
+              "reported as zero without being evaluated.",
+              "- STLC verdicts rest on Sussmann's condition in an input basis of isotropic "
+              "vectors of the second-order form (a change of inputs the paper does not make), "
+              "on the linearization when it is controllable, and on the conserved momentum p1 "
+              "for joint 1 passive; where the form is semidefinite the answer is "
+              "`inconclusive`, not `stlc`.",
               "- Eq. (13) orders the state (dq_f, q_f), eq. (14) writes (q_f, dq_f); the rank "
               "and singular values do not depend on the order; (13) is used.",
               "- alpha_i (eq. (22)) depends on the scale of the eigenvectors xi, which the paper "

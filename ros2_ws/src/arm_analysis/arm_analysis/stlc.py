@@ -358,6 +358,7 @@ class StlcResult:
     second_order: SecondOrderTest
     linear_rank: int
     invariant: dict[str, Any] | None = field(default=None)
+    paper_condition: dict[str, Any] | None = field(default=None)
 
     @property
     def accessibility_rank(self) -> int:
@@ -371,7 +372,8 @@ class StlcResult:
                 "sussmann_isotropic_basis": (None if self.sussmann_transformed is None
                                              else self.sussmann_transformed.to_dict()),
                 "second_order_form": self.second_order.to_dict(),
-                "linear_rank": self.linear_rank, "conserved_momentum": self.invariant}
+                "linear_rank": self.linear_rank, "conserved_momentum": self.invariant,
+                "paper_condition_theorem_1": self.paper_condition}
 
 
 def _momentum_invariant(model: ArmModel, x: Array, brackets: list[BracketValue],
@@ -475,7 +477,24 @@ def stlc_test(model: ArmModel, x: Array, depth: int = DEFAULT_DEPTH,
                 reason += ("; in the isotropic input basis the brackets of degree <= 4 do not "
                            "span, so bad brackets of degree >= 5 would have to be checked")
     return StlcResult(verdict, reason, access, strong, sussmann, transformed, second,
-                      linear_rank, invariant)
+                      linear_rank, invariant, paper_condition(list(extra), tolerance))
+
+
+def paper_condition(g_brackets: list[BracketValue], tolerance: float) -> dict[str, Any]:
+    """The argument of Chen 2007's proof of Theorem 1, reported beside the verdict (not used
+    for it): condition (7) holds and every bad bracket of G is a combination of the good
+    brackets of G at x^e (for m = 2: [g_i,[f,g_i]] are multiples of [g1,[f,g2]], i.e.
+    beta_1 != 0). Sussmann's condition asks for *lower-degree* good brackets instead."""
+    good = np.array([b.value for b in g_brackets if not b.bad]).reshape(
+        -1, len(g_brackets[0].value) if g_brackets else 0)
+    basis = _orthonormal_span(good, tolerance)
+    bad = [b for b in g_brackets if b.bad and b.norm > tolerance]
+    combinations = all(np.linalg.norm(_residual(np.array(b.value), basis)) <= tolerance
+                       for b in bad)
+    holds = basis.shape[0] > 0 and combinations
+    return {"holds": bool(holds), "good_G_span_dimension": int(basis.shape[0]),
+            "bad_G_brackets_nonzero": [b.name for b in bad],
+            "note": "the paper's argument; not Sussmann's condition (see stlc module doc)"}
 
 
 def _sussmann_in_basis(brackets: list[BracketValue], q_values: Array, w: Array,

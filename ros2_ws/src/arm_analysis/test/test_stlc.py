@@ -38,6 +38,8 @@ def test_joint_3_passive_with_links_1_2_aligned_is_not_decided() -> None:
     result = stlc_test(model, rest(0.0, 0.0, 0.7))
     assert result.verdict == "inconclusive"
     assert result.second_order.classification == "semidefinite"
+    # The paper's argument (bad brackets are multiples of [g1,[f,g2]]) would accept it.
+    assert result.paper_condition is not None and result.paper_condition["holds"]
 
 
 @pytest.mark.parametrize("q", [(0.0, 0.5, 0.7), (1.0, 2.5, -1.0)])
