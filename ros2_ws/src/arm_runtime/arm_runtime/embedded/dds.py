@@ -149,6 +149,7 @@ class Participant:
         self.waitset.attach(self.guard)
         self._topics: dict[tuple[str, str, bool], Any] = {}
         self._lock = threading.Lock()
+        self._closed = False
         self._woken = False  # mirrors the guard, so idle waits cost no extra C calls
         self._wake_lock = threading.Lock()
 
@@ -176,12 +177,17 @@ class Participant:
                 self.guard.set(True)
 
     def wait(self, timeout_ns: int) -> None:
+        from cyclonedds.core import DDSException
         from cyclonedds.util import duration
 
-        if timeout_ns < 0:
-            self.waitset.wait(duration(infinite=True))
-        else:
-            self.waitset.wait(timeout_ns)
+        if self._closed:
+            return
+        try:
+            self.waitset.wait(duration(infinite=True) if timeout_ns < 0 else timeout_ns)
+        except DDSException:
+            if self._closed:  # deleted by a shutdown in another thread
+                return
+            raise
         if self._woken:
             with self._wake_lock:
                 self._woken = False
@@ -189,6 +195,7 @@ class Participant:
 
     def close(self) -> None:
         """Delete the participant and everything in it (peers see it leave at once)."""
+        self._closed = True
         self._topics.clear()
         delete_entity(self.waitset)
         delete_entity(self.guard)

@@ -237,7 +237,7 @@ class Executor:
             while True:
                 if self._context.shutdown_requested:
                     self._check_external_shutdown()
-                if not self._context.ok():
+                if not self._context.ok() or self._is_shutdown:
                     return
                 if self._run_ready():
                     return
