@@ -167,7 +167,11 @@ def test_topic_echo_once_and_list(spawn: Any, armctl: Any, dds_env: Any) -> None
     assert echo.returncode == 0, echo.stderr
     assert echo.stdout == "data: hey\n---\n"
     listing = subprocess.run(
-        armctl("topic", "list", "-t"), env=dds_env, capture_output=True, text=True, timeout=30
+        armctl("topic", "list", "-t", "--spin-time", "2"),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
     )
     assert "/chatter [std_msgs/msg/String]" in listing.stdout.splitlines()
 
