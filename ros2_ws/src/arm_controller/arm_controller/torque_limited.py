@@ -125,13 +125,14 @@ class SwingUpPlan:
 
 
 def pumping_guess(model: ArmModel, bounds: Array, gains: Sequence[float], duration: float,
-                  dt: float = 2e-3, kp3: float = 100.0, kd3: float = 20.0) -> Array:
+                  dt: float = 2e-3, kp3: float = 100.0, kd3: float = 20.0,
+                  push_time: float = 0.3) -> Array:
     """Trajectories (K, G, 6) from the hanging rest under the paper's swing-up structure.
 
     tau1 = sat(-k x4 (E - E0)) (Lai 2011 eq. (19), eta2 = k, saturated at the bound, plus a
-    0.3 s push at the bound because eq. (19) vanishes at rest) and tau3 from Lai 2011 eq. (13)
-    with x3'' = -kp3 x3 - kd3 x6 instead of x3'' = -x3 - eta1 x6 (stiffer: the printed gains
-    take minutes to straighten link 3). One row per gain k, all simulated at once.
+    push at the bound for ``push_time`` s because eq. (19) vanishes at rest) and tau3 from
+    Lai 2011 eq. (13) with x3'' = -kp3 x3 - kd3 x6 instead of x3'' = -x3 - eta1 x6 (stiffer:
+    the printed gains take minutes to straighten link 3). One row per gain k, all at once.
     """
     c = model.coefficients
     k = np.asarray(gains, dtype=float)
@@ -143,7 +144,7 @@ def pumping_guess(model: ArmModel, bounds: Array, gains: Sequence[float], durati
     for j in range(steps):
         q, dq = x[:, :3], x[:, 3:]
         de = rigid.kinetic_energy(c, q, dq) + rigid.potential_energy(c, q) - e0
-        push = bounds[0] if j * dt < 0.3 else 0.0
+        push = bounds[0] if j * dt < push_time else 0.0
         tau1 = np.clip(-k * dq[:, 0] * de + push, -bounds[0], bounds[0])
         m = rigid.mass_matrix(c, q)
         minv = np.linalg.inv(m)
@@ -283,11 +284,24 @@ def tvlqr(model: ArmModel, x_ref: Array, u_ref: Array, dt: float, q_weight: Arra
     return gains
 
 
+def pendulum_rate(model: ArmModel) -> float:
+    """omega0 = sqrt(E0 / M11(0)): the small-swing rate of the straight arm about joint 1 if it
+    were a pendulum (rad/s); the planner's time scales are multiples of 1 / omega0."""
+    return math.sqrt(model.upright_energy / float(model.mass_matrix(np.zeros(3))[0, 0]))
+
+
+#: omega0 (rad/s), E0 (J) and the planning bound on tau1 (N m) of Lai 2011 Table 1 with
+#: 0.85 x 30 N m: the planner's defaults below were tuned on it.
+_OMEGA_TABLE1 = 3.8818259901036085
+_E0_TABLE1 = 48.023332
+_BOUND_TABLE1 = 25.5
+
+
 def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_track: Array,
                   p_final: Array, knot_dt: float = 0.05,
                   candidates: Sequence[tuple[float, float]] = (
                       (10.0, 5.0), (2.0, 5.0), (10.0, 6.0), (5.0, 5.0), (2.0, 6.0),
-                      (10.0, 4.0)),
+                      (10.0, 4.0), (20.0, 5.0), (20.0, 6.0)),
                   tolerance: float = 1e-3) -> SwingUpPlan:
     """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
 
@@ -297,13 +311,25 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
     RK4 at knot_dt / 10 so that resampling at ``dt`` reproduces the knots. The first
     candidate whose largest defect is below ``tolerance`` is kept (the tracking feedback
     absorbs defects of that size); ControllerError if none is.
+
+    The defaults are for Lai 2011 Table 1 with 0.85 x (30, 40) N m; for another arm or other
+    bounds every time (T, knot_dt, guess step, push) is scaled by the ratio of pendulum
+    rates s = omega0(Table 1) / omega0 and the gain k so that k |x4| |E - E0| / bound1 keeps
+    its Table 1 value (k x (E0 omega0 / bound1) is invariant).
     """
-    guess_dt = 2e-3
-    gains = sorted({k for k, _ in candidates})
-    horizon = max(t for _, t in candidates)
-    trajs = pumping_guess(model, bounds, gains, horizon, guess_dt)
+    omega = pendulum_rate(model)
+    s = _OMEGA_TABLE1 / omega
+    k_scale = (_BOUND_TABLE1 / (_E0_TABLE1 * _OMEGA_TABLE1)) / (
+        bounds[0] / (model.upright_energy * omega))
+    guess_dt = 2e-3 * s
+    knot_dt = knot_dt * s
+    scaled = [(k * k_scale, round(t * s / knot_dt) * knot_dt) for k, t in candidates]
+    gains = sorted({k for k, _ in scaled})
+    horizon = max(t for _, t in scaled)
+    trajs = pumping_guess(model, bounds, gains, horizon + knot_dt, guess_dt,
+                          kp3=100.0 / s ** 2, kd3=20.0 / s, push_time=0.3 * s)
     best: tuple[Array, Array, float, float] | None = None
-    for gain, duration in candidates:
+    for gain, duration in scaled:
         g = gains.index(gain)
         n_int = round(duration / knot_dt)
         times = np.linspace(0.0, duration, n_int + 1)
