@@ -217,9 +217,10 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     text = _finish(launch, 240)
     assert launch.returncode == 0, text
     assert call.returncode == 0, call.stderr
-    assert "success: true" in call.stdout and "linearly_controllable: true" in call.stdout
-    assert "state_dimension: 6" in call.stdout and "linear_rank: 6" in call.stdout
-    assert bad.returncode == 0 and "success: false" in bad.stdout and "no_such_arm" in bad.stdout
+    # ros2 service call's output: the response's repr.
+    assert "success=True" in call.stdout and "linearly_controllable=True" in call.stdout
+    assert "state_dimension=6" in call.stdout and "linear_rank=6" in call.stdout
+    assert bad.returncode == 0 and "success=False" in bad.stdout and "no_such_arm" in bad.stdout
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["balanced"] is True and summary["final_in_balance_region"] is True

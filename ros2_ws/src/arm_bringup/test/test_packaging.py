@@ -1,0 +1,132 @@
+"""The workspace as ROS 2 tools see it: package.xml, colcon build, parameters file, URDF."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import yaml
+from arm_bringup.graph import SWINGUP, params_file, urdf_file
+
+SRC = Path(__file__).resolve().parents[2]
+PACKAGES = sorted(p.parent for p in SRC.glob("*/package.xml"))
+PYTHON_PACKAGES = [p.name for p in PACKAGES if (p / "setup.py").exists()]
+
+
+@pytest.mark.parametrize("package", PACKAGES, ids=lambda p: p.name)
+def test_package_xml_validates_with_catkin_pkg(package: Path) -> None:
+    from catkin_pkg.package import parse_package
+
+    pkg = parse_package(str(package / "package.xml"))   # raises on schema errors
+    pkg.validate()
+    assert pkg.name == package.name and pkg.package_format == 3
+    build_type = pkg.get_build_type()
+    assert build_type == ("ament_python" if (package / "setup.py").exists() else "ament_cmake")
+
+
+def test_colcon_builds_every_ament_python_package(tmp_path: Path) -> None:
+    colcon = shutil.which("colcon", path=str(Path(sys.executable).parent)) or shutil.which(
+        "colcon")
+    if colcon is None:
+        pytest.skip("colcon is not installed (pip install -c constraints.txt "
+                    "colcon-common-extensions)")
+    # arm_interfaces is ament_cmake + rosidl: it needs a ROS 2 installation to build, so it
+    # is ignored here (its .msg/.srv files are read at run time by the embedded runtime).
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
+    result = subprocess.run(
+        [colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths", str(SRC),
+         "--build-base", str(tmp_path / "build"), "--install-base", str(tmp_path / "install"),
+         "--packages-ignore", "arm_interfaces"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert f"{len(PYTHON_PACKAGES)} packages finished" in result.stdout
+    install = tmp_path / "install"
+    for name in PYTHON_PACKAGES:
+        assert (install / name / "share/ament_index/resource_index/packages" / name).exists()
+        assert (install / name / "share" / name / "package.xml").exists()
+    # What `ros2 run` looks for: lib/<package>/<executable>, executable.
+    for spec in SWINGUP:
+        exe = install / spec.package / "lib" / spec.package / spec.executable
+        assert exe.exists() and os.access(exe, os.X_OK), exe
+    share = install / "arm_bringup" / "share" / "arm_bringup"
+    for rel in ("config/swingup.yaml", "launch/swingup.launch.py", "urdf/arm.urdf"):
+        assert (share / rel).read_bytes() == (SRC / "arm_bringup" / rel).read_bytes()
+
+
+def _declared(node: str) -> set[str]:
+    """Parameter names a node declares (its module's PARAMETERS table)."""
+    if node == "sim_node":
+        from arm_sim.sim_node import PARAMETERS
+    elif node == "swingup":
+        from arm_controller.base import make_controller
+        from arm_controller.swingup_node import PARAMETERS as base
+        from arm_model import ArmModel
+
+        model = ArmModel.from_source("lai2011_table1")
+        ctrl = make_controller("lai2011", model).parameters()
+        return set(base) | {f"lai2011.{k}" for k in ctrl}
+    elif node == "graph_recorder":
+        from arm_bringup.recorder_node import PARAMETERS
+    else:
+        return {"model"}
+    return set(PARAMETERS)
+
+
+def _flatten(data: dict, prefix: str = "") -> set[str]:
+    out = set()
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out |= _flatten(value, f"{prefix}{key}.")
+        else:
+            out.add(f"{prefix}{key}")
+    return out
+
+
+def test_parameters_file_names_only_declared_parameters() -> None:
+    data = yaml.safe_load(params_file().read_text())
+    assert set(data) == {spec.name for spec in SWINGUP}
+    for node, section in data.items():
+        given = _flatten(section["ros__parameters"])
+        unknown = given - _declared(node)
+        assert not unknown, f"{node}: {sorted(unknown)} are not parameters of the node"
+    sim = data["sim_node"]["ros__parameters"]
+    assert sim["lockstep"] is True and sim["start_subscribers"] == 2
+
+
+def test_urdf_matches_the_model() -> None:
+    from arm_model import load_preset
+
+    params = load_preset("lai2011_table1")
+    root = ET.parse(urdf_file()).getroot()
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    links = {link.get("name"): link for link in root.iter("link")}
+    offset = 0.0
+    for i, link in enumerate(params.links):
+        joint = joints[f"joint{i + 1}"]
+        assert joint.get("type") == "revolute"
+        assert joint.find("axis").get("xyz") == "0 1 0"       # type: ignore[union-attr]
+        xyz = [float(v) for v in joint.find("origin").get("xyz").split()]  # type: ignore
+        assert xyz == [0.0, 0.0, offset]
+        offset = link.length
+        inertial = links[f"link{i + 1}"].find("inertial")
+        assert inertial is not None
+        assert float(inertial.find("mass").get("value")) == link.mass       # type: ignore
+        assert float(inertial.find("origin").get("xyz").split()[2]) == link.com  # type: ignore
+        assert float(inertial.find("inertia").get("iyy")) == link.inertia   # type: ignore
+        effort = float(joint.find("limit").get("effort"))                    # type: ignore
+        assert (effort == 0.0) == (i + 1 in params.passive_joints)
+    tip = joints["tip_joint"].find("origin")
+    assert tip is not None and tip.get("xyz") == f"0 0 {params.links[-1].length}"
+
+
+def test_launch_file_compiles_and_uses_the_graph() -> None:
+    path = SRC / "arm_bringup" / "launch" / "swingup.launch.py"
+    source = path.read_text()
+    compile(source, str(path), "exec")
+    assert "from arm_bringup.graph import SWINGUP" in source
+    assert "generate_launch_description" in source
