@@ -206,3 +206,29 @@ def test_param_verbs(spawn: Any, probe: Any, armctl: Any, dds_env: Any) -> None:
     assert wrong.returncode == 1 and "is of type {BOOL}" in wrong.stdout
     missing = run("get", "/nobody", "x", "--timeout", "0.5")
     assert missing.returncode == 1 and "Node not found: /nobody" in missing.stderr
+
+
+def test_crashed_bag_is_recoverable(tmp_path: Path) -> None:
+    import sys
+
+    src, dst = tmp_path / "crashed", tmp_path / "rescued"
+    script = (
+        "import os\n"
+        "from arm_runtime.bag import BagWriter\n"
+        "from arm_runtime.embedded.messages import get_message\n"
+        "from arm_runtime.embedded.qos import qos_profile_sensor_data\n"
+        f"bag = BagWriter({str(src)!r}, flush_period_s=0.0)\n"
+        "bag.add_topic('/x', 'std_msgs/msg/String', qos_profile_sensor_data)\n"
+        "for i in range(50):\n"
+        "    bag.write('/x', 1000 + i, get_message('std_msgs/msg/String')(data=str(i)))\n"
+        "os._exit(9)  # no close(): no footer, no metadata.yaml\n"
+    )
+    assert subprocess.run([sys.executable, "-c", script], timeout=60).returncode == 9
+    assert not (src / "metadata.yaml").exists()
+    from arm_runtime.bag_recover import recover
+
+    assert recover(src, dst) == 50
+    with BagReader(dst) as reader:
+        got = [(t, m.data) for _, t, m in reader.messages()]
+        assert reader.topics()["/x"].qos[0].reliability.name == "BEST_EFFORT"
+    assert got == [(1000 + i, str(i)) for i in range(50)]

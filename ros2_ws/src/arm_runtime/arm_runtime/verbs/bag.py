@@ -149,6 +149,14 @@ def _play_once(
         publish_clock()
 
 
+def _recover(args: argparse.Namespace) -> int:
+    from arm_runtime.bag_recover import recover
+
+    count = recover(args.bag, args.output)
+    print(f"recovered {count} messages into {args.output}")
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     with BagReader(args.bag) as bag:
         topics = bag.topics()
@@ -222,6 +230,11 @@ def register(sub: SubParsers) -> None:
         help="wait (<= 5 s) until each topic has N subscribers (embedded extra)",
     )
     p.set_defaults(func=_play)
+
+    p = verbs.add_parser("recover", help="rescue the messages of an unclosed (crashed) bag")
+    p.add_argument("bag")
+    p.add_argument("-o", "--output", required=True, help="new bag directory")
+    p.set_defaults(func=_recover)
 
     p = verbs.add_parser("info", help="print a bag's summary")
     p.add_argument("bag")
