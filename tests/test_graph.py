@@ -307,7 +307,11 @@ def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
         time.sleep(0.2)
         count = len(probe.states)
         assert probe.call("/sim_node/step", "std_srvs/srv/Trigger").success
-        probe.spin_until(lambda c=count: len(probe.states) > c, 5, "step")
+
+        def stepped(before: int = count) -> bool:
+            return len(probe.states) > before
+
+        probe.spin_until(stepped, 5, "step")
         last = probe.states[-1]
         assert list(last.effort) == [1.0, 0.0, 2.0]         # the last valid command
         now = list(last.position) + list(last.velocity)

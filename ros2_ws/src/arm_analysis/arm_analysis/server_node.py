@@ -24,7 +24,7 @@ _CACHE_SIZE = 128
 Key = tuple[str, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
-class ControllabilityServer(rclpy.Node):  # type: ignore[misc]
+class ControllabilityServer(rclpy.Node):
     def __init__(self) -> None:
         super().__init__("controllability_server")
         descriptor = ParameterDescriptor(
@@ -53,7 +53,7 @@ class ControllabilityServer(rclpy.Node):  # type: ignore[misc]
     def _on_request(self, request: Any, response: Any) -> Any:
         try:
             fields = self._answer(request)
-        except Exception as exc:  # noqa: BLE001 - any failure is an answer, never a crash
+        except Exception as exc:
             self.get_logger().warning(f"request failed: {exc}")
             fields = error_response_fields(exc)
         for name, value in fields.items():

@@ -41,8 +41,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> Any:
-    for action in parser._actions:  # noqa: SLF001 - argparse keeps them here
-        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
             return action
     return parser.add_subparsers(dest="bag_verb", metavar="VERB", required=True)
 

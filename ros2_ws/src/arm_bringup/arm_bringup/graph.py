@@ -41,7 +41,7 @@ def share_dir() -> Path:
         from ament_index_python.packages import get_package_share_directory
 
         return Path(get_package_share_directory(PACKAGE))
-    except Exception:  # noqa: BLE001 - no ament index (embedded runtime, editable install)
+    except Exception:
         return Path(__file__).resolve().parent.parent
 
 

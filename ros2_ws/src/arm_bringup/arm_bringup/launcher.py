@@ -11,9 +11,11 @@ Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad argumen
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -81,6 +83,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     env.setdefault("PYTHONUNBUFFERED", "1")
 
     logs: list[Any] = []
+    popens: dict[str, subprocess.Popen[Any]] = {}
     started = time.monotonic()
     outcome = "timeout"
     with ProcessGroup(env) as group:
@@ -91,7 +94,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
                                 ["--ros-args", "-r", f"__node:={spec.name}",
                                  "--params-file", str(params),
                                  *[a for p in extra.get(spec.name, []) for a in ("-p", p)]])
-            group.start(spec.name, argv, stdout=log, stderr=log)
+            popens[spec.name] = group.start(spec.name, argv, stdout=log, stderr=log)
         print(f"armctl launch: started {[s.name for s in graph]} (logs in {out / 'logs'})",
               flush=True)
         try:
@@ -106,12 +109,10 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
             outcome = "interrupted"
         if recorder.name in group.running():
             # The recorder first, so it writes what it holds before the others go away.
-            proc = group._procs[recorder.name]  # noqa: SLF001
+            proc = popens[recorder.name]
             os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(10.0)
-            except Exception:  # noqa: BLE001 - stop_all escalates
-                pass
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(10.0)      # stop_all escalates if it hangs
     for log in logs:
         log.close()
     wall = time.monotonic() - started

@@ -33,7 +33,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
-class RecorderNode(rclpy.Node):  # type: ignore[misc]
+class RecorderNode(rclpy.Node):
     def __init__(self) -> None:
         super().__init__("graph_recorder")
         p = {}

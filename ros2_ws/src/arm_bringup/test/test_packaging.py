@@ -64,12 +64,12 @@ def _declared(node: str) -> set[str]:
         from arm_sim.sim_node import PARAMETERS
     elif node == "swingup":
         from arm_controller.base import make_controller
-        from arm_controller.swingup_node import PARAMETERS as base
+        from arm_controller.swingup_node import PARAMETERS as SWINGUP_PARAMETERS
         from arm_model import ArmModel
 
         model = ArmModel.from_source("lai2011_table1")
         ctrl = make_controller("lai2011", model).parameters()
-        return set(base) | {f"lai2011.{k}" for k in ctrl}
+        return set(SWINGUP_PARAMETERS) | {f"lai2011.{k}" for k in ctrl}
     elif node == "graph_recorder":
         from arm_bringup.recorder_node import PARAMETERS
     else:

@@ -94,7 +94,7 @@ class JointStateCodec:
                 + struct.pack(f"<{m}d", *values))
 
 
-class SwingupNode(rclpy.Node):  # type: ignore[misc]
+class SwingupNode(rclpy.Node):
     def __init__(self) -> None:
         super().__init__("swingup")
         p = {name: self._declare(name, default, text)

@@ -63,7 +63,7 @@ def _stamp(t_ns: int) -> Any:
     return TimeMsg(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
-class SimNode(rclpy.Node):  # type: ignore[misc]
+class SimNode(rclpy.Node):
     def __init__(self) -> None:
         super().__init__("sim_node")
         p = {}

@@ -77,5 +77,5 @@ def decode_float64_array(data: bytes) -> list[float]:
         start = 20 if count else 16          # doubles aligned to 8 from the body origin
         if len(data) >= start + 8 * count and len(data) <= start + 8 * count + 7:
             return list(struct.unpack_from(f"<{count}d", data, start))
-    msg = typestore().deserialize_cdr(data, FLOAT64_ARRAY)
+    msg: Any = typestore().deserialize_cdr(data, FLOAT64_ARRAY)
     return [float(v) for v in msg.data]
