@@ -13,8 +13,9 @@ Writing::
 with its message definition (``ros2msg``), RIHS01 type hash and offered QoS profile(s)
 (metadata version 9), so ``ros2 bag info``/``play`` and Foxglove open it. Chunks are flushed to
 disk at least every ``flush_period_s`` (1 s) of wall time: if the process dies, what was written
-up to the last flush is in complete MCAP chunks (``mcap recover`` / ``ros2 bag reindex``
-restore the index); ``close()`` (or leaving the ``with`` block) writes index and metadata.
+up to the last flush is in complete MCAP chunks, and ``arm_runtime.bag_recover.recover``
+(``armctl bag recover``) copies it into a complete bag; ``close()`` (or leaving the ``with``
+block) writes index, footer and ``metadata.yaml``.
 
 Reading::
 

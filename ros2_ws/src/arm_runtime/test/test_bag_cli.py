@@ -232,3 +232,16 @@ def test_crashed_bag_is_recoverable(tmp_path: Path) -> None:
         got = [(t, m.data) for _, t, m in reader.messages()]
         assert reader.topics()["/x"].qos[0].reliability.name == "BEST_EFFORT"
     assert got == [(1000 + i, str(i)) for i in range(50)]
+
+
+def test_run_execs_the_console_script(armctl: Any, dds_env: Any) -> None:
+    # `armctl run arm_runtime armctl ...` replaces itself with the package's `armctl` script.
+    out = subprocess.run(
+        armctl("run", "arm_runtime", "armctl", "bag", "info", "/nonexistent/x"),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert out.returncode == 2
+    assert "armctl: error: no bag at '/nonexistent/x'" in out.stderr
