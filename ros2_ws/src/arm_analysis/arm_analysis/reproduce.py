@@ -124,6 +124,20 @@ def _e_distribution_row(rng: np.random.Generator) -> Row:
                "partly")
 
 
+def _plain(counts: dict[str, int]) -> dict[str, int]:
+    """Verdict counts without the cross-tabulation with the paper's argument."""
+    out: dict[str, int] = {}
+    for key, value in counts.items():
+        if "/" in key:
+            verdict = key.split("/")[0]
+            out[verdict] = out.get(verdict, 0) + value
+    return out
+
+
+def _crossed(counts: dict[str, int]) -> dict[str, int]:
+    return {k: v for k, v in counts.items() if "/" in k}
+
+
 def _verdict_grid(passive: int, step: float = 10.0) -> tuple[dict[str, int], list[str], float]:
     model = _model(passive)
     grid = np.arange(0.0, 360.0, step)
@@ -135,8 +149,9 @@ def _verdict_grid(passive: int, step: float = 10.0) -> tuple[dict[str, int], lis
             x = _rest(np.deg2rad([0.0, a, b]))
             result = stlc_test(model, x)
             counts[result.verdict] = counts.get(result.verdict, 0) + 1
-            if result.paper_condition and result.paper_condition["holds"]:
-                counts["paper_argument_holds"] = counts.get("paper_argument_holds", 0) + 1
+            paper = bool(result.paper_condition and result.paper_condition["holds"])
+            key = f"{result.verdict}/paper {'holds' if paper else 'fails'}"
+            counts[key] = counts.get(key, 0) + 1
             if result.verdict == "inconclusive":
                 inconclusive.append(f"({a:g}, {b:g})")
             g1fg2 = next(v for v in result.strong_accessibility.brackets
@@ -155,21 +170,24 @@ def _stlc_rows(figures: Path, data: Path, grid: Array) -> tuple[list[Row], list[
     singular_q2 = sorted({c[0] for c in form3.singular_configurations(limit=10**6)})
     rows.append(Row("Joint 3 passive: STLC at equilibria with x2 != n pi and x3 != n pi/2 "
                     "(Theorem 1)", "sec. 3.3",
-                    f"verdicts on the 10-degree grid of equilibria: {counts3} (the last count: "
-                    "where the paper's own argument -- bad brackets are multiples of "
-                    "[g1,[f,g2]] -- holds, which includes q2 = 0, 180); inconclusive "
+                    f"verdicts on the 10-degree grid of equilibria: {_plain(counts3)}; cross "
+                    "tabulated with the paper's own argument (bad brackets multiples of "
+                    f"[g1,[f,g2]], i.e. beta_1 != 0): {_crossed(counts3)}; inconclusive "
                     f"exactly where q2 in {q2_inc} deg. The second-order form "
                     "sum u_i u_j [g_i,[f,g_j]] is indefinite (-> STLC) on the whole 1-degree "
                     f"map except q2 in {[f'{v:g}' for v in singular_q2]} deg, where it is "
                     "semidefinite. So x2 = n pi is a real exception; x3 = n pi/2 is not "
-                    "(STLC there, e.g. q = (0, 0.5, pi/2))",
+                    "(STLC there, e.g. q = (0, 0.5, pi/2)); and the paper's beta_1 != 0 test "
+                    "both accepts undecided configurations (q2 = 0) and rejects STLC ones "
+                    "(the curve beta_1 = 0)",
                     "partly"))
     counts2, inc2, _ = _verdict_grid(2)
     form2 = second_order_form_map(_model(2), grid, grid)
     _save(form2, figures, data, "chen2007_stlc_form_passive2", "l_min l_max / max|l|^2")
     figs.append("chen2007_stlc_form_passive2.png")
     rows.append(Row("Joint 2 passive: STLC at equilibria", "sec. 3.3",
-                    f"verdicts on the 10-degree grid: {counts2} (inconclusive at "
+                    f"verdicts on the 10-degree grid: {_plain(counts2)}; with the paper's "
+                    f"argument: {_crossed(counts2)} (inconclusive at "
                     f"{', '.join(inc2[:8])}{' ...' if len(inc2) > 8 else ''}); on the 1-degree "
                     f"map the form is degenerate at {int(form2.singular.sum())} of "
                     f"{form2.values.size} points (max indicator {form2.values.max():.1e}); "
@@ -177,9 +195,9 @@ def _stlc_rows(figures: Path, data: Path, grid: Array) -> tuple[list[Row], list[
                     f"{-np.median(form2.values):.1e} and is below 1e-4 on "
                     f"{np.mean(form2.values > -1e-4):.0%} of the map, so "
                     "the STLC is real but weak there",
-                    "agrees" if counts2.get("not_stlc", 0) == 0 else "disagrees"))
+                    "agrees" if _plain(counts2).get("not_stlc", 0) == 0 else "disagrees"))
     counts1, _, worst1 = _verdict_grid(1)
-    counts1.pop("paper_argument_holds", None)
+    counts1 = {k: v for k, v in counts1.items() if "/" not in k}
     model1 = _model(1)
     access5 = accessibility(model1, _rest(np.array([0.0, 0.5, 0.7])), depth=5)
     rows.append(Row("Joint 1 passive: [g1,[f,g2]] = 0, condition (7) fails, not STLC",
