@@ -132,3 +132,15 @@ def test_in_place_mutation_is_caught_at_serialization() -> None:
     js.name.append(3)
     with pytest.raises(FieldTypeError, match=r"'name\[\]' field must be of type 'str'"):
         serialize(js)
+
+
+def test_messages_pickle_and_copy() -> None:
+    import copy
+    import pickle
+
+    msg = get_message("sensor_msgs/msg/JointState")(name=["a"], position=[1.0])
+    msg.header.frame_id = "base"
+    assert pickle.loads(pickle.dumps(msg)) == msg
+    clone = copy.deepcopy(msg)
+    clone.position[0] = 5.0
+    assert msg.position[0] == 1.0 and clone != msg

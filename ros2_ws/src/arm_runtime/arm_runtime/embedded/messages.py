@@ -134,6 +134,10 @@ class Message:
 
     __hash__ = None  # type: ignore[assignment]  # mutable, like rclpy messages
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Classes are generated at run time, so pickle by type name (copy, multiprocessing).
+        return (_rebuild, (self._type_name, {n: getattr(self, n) for n in self._fields}))
+
     def __repr__(self) -> str:
         pkg, _, name = self._type_name.split("/")
         args = ", ".join(f"{f}={_short_repr(getattr(self, f))}" for f in self._fields)
@@ -143,6 +147,13 @@ class Message:
     def get_fields_and_field_types(cls) -> dict[str, str]:
         """Field name -> rosidl type string (``double``, ``sequence<string>``, ...)."""
         return dict(cls._field_types)
+
+
+def _rebuild(type_name: str, values: dict[str, Any]) -> Message:
+    msg = cast(Message, get_message(type_name)())
+    for name, value in values.items():
+        setattr(msg, name, value)
+    return msg
 
 
 def _short_repr(value: Any) -> str:
