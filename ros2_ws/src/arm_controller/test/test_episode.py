@@ -165,3 +165,34 @@ def test_episode_config_validation() -> None:
         EpisodeConfig(dt=1e-3, control_dt=2.5e-3).control_substeps()
     with pytest.raises(EpisodeError, match="dt"):
         EpisodeConfig(dt=-1.0).control_substeps()
+
+
+def test_bag_report_reads_bags_with_other_layouts(tmp_path: Path) -> None:
+    """A bag as another recorder might write it (frame_id set, 2 active commands, no status):
+    the byte templates do not match, so the generic deserializer path is used."""
+    from arm_controller.bag_io import command_message, joint_state_message, read_bag
+    from arm_controller.bag_report import summarize
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = typestore()
+    bag = tmp_path / "bag"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        js = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        cmd = writer.add_connection("/effort_controller/commands",
+                                    "std_msgs/msg/Float64MultiArray", typestore=store)
+        for k in range(5):
+            msg = joint_state_message(store, k * 10_000_000, ["joint1", "joint2", "joint3"],
+                                      np.array([0.1 * k, 0.0, 0.0]), np.zeros(3),
+                                      np.array([k, 0.0, -k], dtype=float))
+            msg.header.frame_id = "base_link"
+            writer.write(js, k * 10_000_000, store.serialize_cdr(msg, msg.__msgtype__))
+            writer.write(cmd, k * 10_000_000, store.serialize_cdr(
+                command_message(store, np.array([k, -k], dtype=float)),
+                "std_msgs/msg/Float64MultiArray"))
+    data = read_bag(bag)
+    np.testing.assert_allclose(data.joint_t, np.arange(5) * 0.01)
+    np.testing.assert_allclose(data.position[:, 0], 0.1 * np.arange(5))
+    np.testing.assert_allclose(data.commands[:, 1], -np.arange(5))
+    summary = summarize(data, ArmModel.from_preset("lai2011_table1"))
+    assert summary["peak_effort"] == [4.0, 4.0]
+    assert summary["balanced"] is False and summary["transitions"] == []
