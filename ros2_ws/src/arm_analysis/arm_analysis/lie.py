@@ -228,7 +228,8 @@ class SymbolicPflSystem:
         return np.asarray(values, dtype=float)
 
     def expression(self, bracket: Bracket) -> sp.Matrix:
-        """The symbolic vector field of a bracket (memoized; sub-brackets shared)."""
+        """The symbolic vector field of a bracket, [X, Y] = DY X - DX Y (the convention of
+        Chen 2007's proof of Theorem 1, sec. 3.3); memoized, sub-brackets shared."""
         if bracket in self._expressions:
             return self._expressions[bracket]
         if isinstance(bracket, int):
