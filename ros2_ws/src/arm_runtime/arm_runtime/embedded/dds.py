@@ -134,19 +134,82 @@ def delete_entity(entity: Any) -> None:
     entity.__del__()
 
 
+_MAX_TRIGGERED = 1024
+
+
+@cache
+def _ddsc() -> Any:
+    """Our own handle on the Cyclone C library (own ctypes prototypes, none shared)."""
+    import ctypes
+
+    from cyclonedds.core import Entity
+
+    lib = ctypes.CDLL(Entity._dll_handle._name)
+    i32, iptr = ctypes.c_int32, ctypes.c_ssize_t
+    lib.dds_create_waitset.argtypes, lib.dds_create_waitset.restype = [i32], i32
+    lib.dds_waitset_attach.argtypes, lib.dds_waitset_attach.restype = [i32, i32, iptr], i32
+    lib.dds_waitset_detach.argtypes, lib.dds_waitset_detach.restype = [i32, i32], i32
+    lib.dds_waitset_wait.argtypes = [i32, ctypes.POINTER(iptr), ctypes.c_size_t, ctypes.c_int64]
+    lib.dds_waitset_wait.restype = i32
+    lib.dds_delete.argtypes, lib.dds_delete.restype = [i32], i32
+    return lib
+
+
+class WaitSet:
+    """A DDS waitset that reports *which* conditions triggered (attach argument = entity).
+
+    cyclonedds-python's WaitSet only returns a count, which would make executors poll every
+    reader after each wake-up; with the triggered list they take from exactly those readers.
+    """
+
+    def __init__(self, participant_ref: int) -> None:
+        import ctypes
+
+        self._lib = _ddsc()
+        self._ref = self._lib.dds_create_waitset(participant_ref)
+        if self._ref < 0:
+            raise RuntimeError(f"dds_create_waitset failed ({self._ref})")
+        self._buffer = (ctypes.c_ssize_t * _MAX_TRIGGERED)()
+        self._deleted = False
+
+    def attach(self, entity_ref: int) -> None:
+        ret = self._lib.dds_waitset_attach(self._ref, entity_ref, entity_ref)
+        if ret < 0:
+            raise RuntimeError(f"dds_waitset_attach failed ({ret})")
+
+    def detach(self, entity_ref: int) -> None:
+        if not self._deleted:
+            self._lib.dds_waitset_detach(self._ref, entity_ref)
+
+    def wait(self, timeout_ns: int) -> list[int] | None:
+        """Entities that triggered (empty on timeout); None if the waitset is gone."""
+        n = self._lib.dds_waitset_wait(self._ref, self._buffer, _MAX_TRIGGERED, timeout_ns)
+        if n < 0:
+            return None
+        return self._buffer[: min(n, _MAX_TRIGGERED)]
+
+    def delete(self) -> None:
+        if not self._deleted:
+            self._deleted = True
+            self._lib.dds_delete(self._ref)
+
+
+_INFINITE_NS = 0x7FFFFFFFFFFFFFFF  # DDS_INFINITY
+
+
 class Participant:
     """One DDS participant per context, with a waitset that executors block on."""
 
     def __init__(self, domain_id: int) -> None:
-        from cyclonedds.core import GuardCondition, WaitSet
+        from cyclonedds.core import GuardCondition
         from cyclonedds.domain import DomainParticipant
 
         ensure_dds_config()
         self.domain_id = domain_id
         self.dp = DomainParticipant(domain_id)
-        self.waitset = WaitSet(self.dp)
+        self.waitset = WaitSet(self.dp._ref)
         self.guard = GuardCondition(self.dp)
-        self.waitset.attach(self.guard)
+        self.waitset.attach(self.guard._ref)
         self._topics: dict[tuple[str, str, bool], Any] = {}
         self._lock = threading.Lock()
         self._closed = False
@@ -176,28 +239,26 @@ class Participant:
                 self._woken = True
                 self.guard.set(True)
 
-    def wait(self, timeout_ns: int) -> None:
-        from cyclonedds.core import DDSException
-        from cyclonedds.util import duration
-
+    def wait(self, timeout_ns: int) -> set[int]:
+        """Block up to ``timeout_ns`` (<0: forever); the refs of the triggered conditions."""
         if self._closed:
-            return
-        try:
-            self.waitset.wait(duration(infinite=True) if timeout_ns < 0 else timeout_ns)
-        except DDSException:
+            return set()
+        triggered = self.waitset.wait(_INFINITE_NS if timeout_ns < 0 else timeout_ns)
+        if triggered is None:
             if self._closed:  # deleted by a shutdown in another thread
-                return
-            raise
+                return set()
+            raise RuntimeError("waiting on the DDS waitset failed")
         if self._woken:
             with self._wake_lock:
                 self._woken = False
                 self.guard.set(False)
+        return set(triggered)
 
     def close(self) -> None:
         """Delete the participant and everything in it (peers see it leave at once)."""
         self._closed = True
         self._topics.clear()
-        delete_entity(self.waitset)
+        self.waitset.delete()
         delete_entity(self.guard)
         delete_entity(self.dp)
 
@@ -270,7 +331,8 @@ class RawReader:
         self._ref = self._reader._ref
         self._take = ddspy_take
         self._condition = ReadCondition(self._reader, _MASK_ANY)
-        participant.waitset.attach(self._condition)
+        self.condition_ref: int = self._condition._ref  # what the waitset reports
+        participant.waitset.attach(self.condition_ref)
 
     def take(self, limit: int = 256) -> list[tuple[bytes, Any]]:
         """Up to ``limit`` valid samples (invalid ones - dispose/unregister notices - dropped)."""
@@ -305,6 +367,6 @@ class RawReader:
     def close(self) -> None:
         # The waitset may already be gone at interpreter teardown.
         with contextlib.suppress(Exception):
-            self._participant.waitset.detach(self._condition)
+            self._participant.waitset.detach(self.condition_ref)
         delete_entity(self._condition)
         delete_entity(self._reader)

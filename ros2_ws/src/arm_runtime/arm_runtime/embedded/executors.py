@@ -234,12 +234,13 @@ class Executor:
         self._spinning_thread = threading.get_ident()
         _local.depth = getattr(_local, "depth", 0) + 1
         try:
+            triggered = self._wait(0)  # what is ready right now
             while True:
                 if self._context.shutdown_requested:
                     self._check_external_shutdown()
                 if not self._context.ok() or self._is_shutdown:
                     return
-                if self._run_ready():
+                if self._run_ready(triggered):
                     return
                 if until is not None and until.done():
                     return
@@ -251,16 +252,17 @@ class Executor:
                     left = int((deadline - now) * 1e9)
                     wait_ns = left if wait_ns < 0 else min(wait_ns, left)
                 wait_ns = _MAX_WAIT_NS if wait_ns < 0 else min(wait_ns, _MAX_WAIT_NS)
-                self._wait(wait_ns)
+                triggered = self._wait(wait_ns)
         finally:
             _local.depth -= 1
             self._spinning_thread = None
 
-    def _wait(self, wait_ns: int) -> None:
+    def _wait(self, wait_ns: int) -> set[int]:
+        """Block on the waitset; the read conditions that triggered."""
         participant = self._context._participant
         if participant is None:
-            return
-        participant.wait(max(0, wait_ns))
+            return set()
+        return participant.wait(max(0, wait_ns))
 
     def _next_timer_wait_ns(self) -> int:
         """Nanoseconds to the earliest wall-clock timer; -1 if none (sim time wakes by /clock)."""
@@ -272,15 +274,18 @@ class Executor:
                     best = left
         return best
 
-    def _run_ready(self) -> bool:
-        """Collect ready work from every node and dispatch it; whether anything ran."""
+    def _run_ready(self, triggered: set[int]) -> bool:
+        """Dispatch the work of triggered readers and due timers; whether anything ran."""
         ran = False
         for node in self._snapshot:
             # Replies complete futures directly: cheap, and never blocked by a busy group.
-            for client in list(node._clients):
-                if client._take_replies():
+            for client in node._clients:
+                if client._reply_ref in triggered and client._take_replies():
                     ran = True
-            for entity in node._waitables():
+            for entity in node._waitable_list:
+                ref = entity._cond_ref
+                if ref is not None and ref not in triggered:
+                    continue  # a reader with nothing to take (timers have no condition)
                 group = entity.callback_group
                 if not group.can_execute():
                     continue
@@ -331,14 +336,14 @@ class MultiThreadedExecutor(Executor):
         if self._errors:
             raise self._errors.pop(0)
 
-    def _wait(self, wait_ns: int) -> None:
+    def _wait(self, wait_ns: int) -> set[int]:
         # With a busy group the read condition stays triggered; do not spin on it.
         if any(
             not e.callback_group.can_execute() for n in self.get_nodes() for e in n._waitables()
         ):
             time.sleep(min(wait_ns, 1_000_000) / 1e9)
-            return
-        super()._wait(wait_ns)
+            return super()._wait(0)
+        return super()._wait(wait_ns)
 
     def shutdown(self, timeout_sec: float | None = None) -> bool:
         super().shutdown(timeout_sec)

@@ -92,6 +92,7 @@ def _join_request(guid: int, seq: int, body: bytes) -> bytes:
 
 class _Entity:
     callback_group: CallbackGroup
+    _cond_ref: int | None = None  # the read condition the executor's waitset reports
 
     def _take_ready(self) -> Callable[[], None] | None:
         return None
@@ -177,6 +178,7 @@ class Subscription(_Entity):
         self._reader = RawReader(
             participant, dds_topic, to_dds_qos(qos, _typehash_userdata(self.type_name))
         )
+        self._cond_ref = self._reader.condition_ref
         self._node = node
         self._warned = False
 
@@ -322,6 +324,7 @@ class Service(_Entity):
             participant.topic(reply_topic, type_name_of(srv_type.Response), True),
             to_dds_qos(qos, serviceid + _typehash_userdata(type_name_of(srv_type.Response))),
         )
+        self._cond_ref = self._reader.condition_ref
         self._ready_clients: set[int] = set()
         self._node = node
         self._warned = False
@@ -408,6 +411,7 @@ class Client:
             to_dds_qos(qos, clientid + _typehash_userdata(type_name_of(srv_type.Request))),
         )
         self._guid = self._writer.instance_handle
+        self._reply_ref = self._reader.condition_ref
         self._pending: dict[int, Future] = {}
         self._lock = threading.Lock()
         self._node = node
