@@ -22,8 +22,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 
+# The whole node graph (sim in lockstep, swingup, controllability_server, recorder), each node
+# its own process over loopback DDS, until balance is held 2 s: out/demo/bag, summary.json, PNGs.
 demo: $(STAMP)
-	$(VENV)/bin/armctl launch arm_bringup swingup --out out/demo
+	rm -rf out/demo
+	$(VENV)/bin/armctl launch arm_bringup swingup --out out/demo --timeout 600
 
 bench: $(STAMP)
 	$(PIP) mujoco

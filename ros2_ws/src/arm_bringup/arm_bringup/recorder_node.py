@@ -51,7 +51,7 @@ class RecorderNode(rclpy.Node):
         self.written = 0
         deep = rclpy.QoSProfile(depth=10000)
         for topic, (type_name, _rank) in TOPICS.items():
-            self.bag.add_topic(topic, type_name, rclpy.QoSProfile(depth=10))
+            self.bag.add_topic(topic, type_name)   # offered QoS: reliable, volatile, depth 10
             self.create_subscription(rclpy.get_message(type_name), topic,
                                      lambda data, topic=topic: self._on_data(topic, data),
                                      deep, raw=True)

@@ -284,3 +284,40 @@ class LockstepGate:
     def wait_s(self, now: float) -> float:
         """Wall time until the deadline (for the node's fallback timer)."""
         return max(0.0, self._deadline - now)
+
+
+class RealTimeSchedule:
+    """Which steps are due in real-time mode: step k is due at ``start + k * period``.
+
+    A timer callback that comes late runs every step that became due (so sim time keeps up
+    with the wall clock and every state is published), at most ``max_catch_up`` at once; beyond
+    that the missed steps are skipped and the schedule moves on (sim time then lags the wall
+    clock by the skipped periods). ``late`` counts steps run more than a period after their due
+    time, ``skipped`` the steps never run.
+    """
+
+    def __init__(self, period_s: float, max_catch_up: int = 50) -> None:
+        self.period = period_s
+        self.max_catch_up = max_catch_up
+        self.start = math.nan
+        self.late = 0
+        self.skipped = 0
+
+    def restart(self, now: float, steps: int) -> None:
+        """Step ``steps`` is due now (at start-up and when leaving pause)."""
+        self.start = now - steps * self.period
+
+    def due(self, now: float, steps: int) -> int:
+        """How many steps to run now, given ``steps`` already run."""
+        if math.isnan(self.start):
+            self.restart(now, steps)
+        target = math.floor((now - self.start) / self.period + 1e-9)
+        run = target - steps
+        if run > self.max_catch_up:
+            skip = run - self.max_catch_up
+            self.skipped += skip
+            self.start += skip * self.period
+            run = self.max_catch_up
+        if run > 1:
+            self.late += run - 1
+        return max(run, 0)

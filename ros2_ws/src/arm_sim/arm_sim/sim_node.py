@@ -24,7 +24,14 @@ from typing import Any
 from arm_model import ArmModel
 from arm_runtime import rclpy_api as rclpy
 
-from arm_sim.plant import CommandError, LockstepGate, Plant, SimConfig, SimError
+from arm_sim.plant import (
+    CommandError,
+    LockstepGate,
+    Plant,
+    RealTimeSchedule,
+    SimConfig,
+    SimError,
+)
 from arm_sim.wire import JointStateEncoder, decode_float64_array
 
 JointState = rclpy.get_message("sensor_msgs/msg/JointState")
@@ -88,8 +95,11 @@ class SimNode(rclpy.Node):
         rate = float(p["clock_rate_hz"])
         self.clock_every = 1 if rate <= 0 else max(1, round(config.rate_hz / rate))
         self.encoder = JointStateEncoder(self.names)
-        self.late_periods = 0
-        self._last_tick = math.nan
+        self.schedule = RealTimeSchedule(config.period)
+        self._stamp0 = 0       # node clock at t = 0 when stamps are not sim time
+        # Published state -> next command arrival (wall s), for the statistics line.
+        self._published_at = math.nan
+        self.latencies: list[float] = []
         self._wall_start = math.nan
         self.paused = False
         self.started = not self.lockstep
@@ -119,6 +129,8 @@ class SimNode(rclpy.Node):
             f"{'lockstep' if self.lockstep else 'real time'}")
         if not self.lockstep:
             self._wall_start = time.monotonic()
+            self._stamp0 = self.get_clock().now().nanoseconds
+            self.schedule.restart(self._wall_start, 0)
             self._publish()
 
     def _subscribers(self) -> int:
@@ -132,15 +144,20 @@ class SimNode(rclpy.Node):
     def statistics(self) -> str:
         wall = time.monotonic() - self._wall_start
         steps = self.plant.steps
+        lat = sorted(self.latencies)
+        p50 = lat[len(lat) // 2] * 1e6 if lat else math.nan
+        p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6 if lat else math.nan
         return (f"{steps} steps ({self.plant.t:.3f} s sim time) in {wall:.3f} s wall: "
                 f"{steps / wall if wall > 0 else 0:.0f} steps/s, real-time factor "
                 f"{self.plant.t / wall if wall > 0 else 0:.2f}, late periods "
-                f"{self.late_periods}, rejected commands {self.rejected}")
+                f"{self.schedule.late}, skipped periods {self.schedule.skipped}, rejected "
+                f"commands {self.rejected}, state->command "
+                f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)")
 
     # -- publishing -----------------------------------------------------------------
     def _publish(self) -> None:
         plant = self.plant
-        t_ns = plant.t_ns if self.sim_stamps else self.get_clock().now().nanoseconds
+        t_ns = plant.t_ns + (0 if self.sim_stamps else self._stamp0)
         if self.clock_pub is not None and plant.steps % self.clock_every == 0:
             self.clock_pub.publish(Clock(clock=_stamp(t_ns)))
         q, dq = plant.measurement()
@@ -148,8 +165,9 @@ class SimNode(rclpy.Node):
         self.joint_pub.publish(self.encoder.encode(t_ns, q, dq, plant.applied))
         if self.energy_every and plant.steps % self.energy_every == 0:
             self.energy_pub.publish(Float64MultiArray(data=list(plant.energy())))
+        self._published_at = time.monotonic()
         if self.lockstep:
-            self.gate.published(time.monotonic())
+            self.gate.published(self._published_at)
 
     def _advance(self) -> None:
         logger = self.get_logger()
@@ -167,9 +185,9 @@ class SimNode(rclpy.Node):
             return
         now = time.monotonic()
         if not self.lockstep:
-            if now - self._last_tick > 1.5 * self.plant.period:   # a period went by unserved
-                self.late_periods += round((now - self._last_tick) / self.plant.period) - 1
-            self._last_tick = now
+            for _ in range(self.schedule.due(now, self.plant.steps)):
+                self._advance()
+            return
         if not self.started:
             # Lockstep starts once the controller (and recorder) listen, so t = 0 is seen;
             # the writer sees a match before the reader side does, hence the extra half second.
@@ -182,10 +200,13 @@ class SimNode(rclpy.Node):
                 self._wall_start = now
                 self._publish()
             return
-        if not self.lockstep or self.gate.ready(time.monotonic()):
+        if self.gate.ready(now):
             self._advance()
 
     def _on_command(self, data: bytes) -> None:
+        if len(self.latencies) < 1_000_000 and not math.isnan(self._published_at):
+            self.latencies.append(time.monotonic() - self._published_at)
+            self._published_at = math.nan    # only the first command after each state
         try:
             self.plant.set_command(decode_float64_array(data))
         except CommandError as exc:
@@ -224,6 +245,8 @@ class SimNode(rclpy.Node):
         return response
 
     def _on_pause(self, request: Any, response: Any) -> Any:
+        if self.paused and not request.data:
+            self.schedule.restart(time.monotonic(), self.plant.steps)   # no catch-up burst
         self.paused = bool(request.data)
         response.success = True
         response.message = "paused" if self.paused else "running"

@@ -172,3 +172,17 @@ def test_wire_bytes_equal_the_runtime_serializer() -> None:
     with_layout = Array(data=[1.0, 2.0])
     with_layout.layout.dim = [Dim(label="joints", size=2, stride=2)]
     assert decode_float64_array(serialize(with_layout)) == [1.0, 2.0]
+
+
+def test_real_time_schedule_catches_up_and_skips() -> None:
+    from arm_sim.plant import RealTimeSchedule
+
+    schedule = RealTimeSchedule(period_s=0.001, max_catch_up=5)
+    schedule.restart(now=100.0, steps=0)
+    assert schedule.due(100.0005, 0) == 0          # step 1 is due at 100.001
+    assert schedule.due(100.001, 0) == 1 and schedule.late == 0
+    assert schedule.due(100.0043, 1) == 3 and schedule.late == 2   # a late tick catches up
+    assert schedule.due(100.0143, 4) == 5 and schedule.skipped == 5  # too late: skip the rest
+    assert schedule.due(100.0143, 9) == 0          # and the schedule moved on
+    schedule.restart(now=200.0, steps=9)           # leaving pause: no burst
+    assert schedule.due(200.0, 9) == 0 and schedule.due(200.001, 9) == 1
