@@ -139,9 +139,9 @@ class Message:
         return (_rebuild, (self._type_name, {n: getattr(self, n) for n in self._fields}))
 
     def __repr__(self) -> str:
-        pkg, _, name = self._type_name.split("/")
+        pkg, kind, name = self._type_name.split("/")
         args = ", ".join(f"{f}={_short_repr(getattr(self, f))}" for f in self._fields)
-        return f"{pkg}.msg.{name}({args})"
+        return f"{pkg}.{kind}.{name}({args})"
 
     @classmethod
     def get_fields_and_field_types(cls) -> dict[str, str]:
