@@ -7,9 +7,11 @@ Lai 2011 swings up with tau1 = -eta2 x4 (E - E0) (eq. (19)) once link 3 is strai
 (docs/torque-limited.md): with the printed rho1 = 1e-4, rho2 = 1e-6 the posture phase never
 ends (x3 obeys x3'' = -x3 - eta1 x3', a decay rate of eta1 / 2 = 0.029 1/s), and eq. (19) at
 E - E0 = -96 J (Table 1, hanging) asks for 480 |x4| N m, sixteen times the 30 N m limit. A
-saturated energy pump with a link-1 regulation term (Fantoni-Lozano-Spong style) fails too:
-holding link 1 upright against the swinging links 2+3 needs about 50 N m, so the trajectory
-stays chaotic on the E = E0 surface and was not caught within 40 s from any tested start.
+saturated energy pump with a link-1 regulation term (Fantoni-Lozano-Spong style, V = kE/2
+(E - E0)^2 + kD/2 x4^2 + kP/2 x1^2, link 3 held by eq. (13)) failed in our exploration too:
+with tau1 clipped at 30 N m link 1 is not held near the upright against the swinging links
+2+3 (a rough estimate of the reaction torque is about 50 N m), the motion stays irregular on
+the E ~ E0 surface, and none of 4 starts x 3 gain settings was caught within 40 s.
 The saturated pump alone *does* reach E0 within about 2 s; what is missing is the
 coordination that brings all three links to the upright at once.
 
@@ -295,13 +297,16 @@ def pendulum_rate(model: ArmModel) -> float:
 _OMEGA_TABLE1 = 3.8818259901036085
 _E0_TABLE1 = 48.023332
 _BOUND_TABLE1 = 25.5
+_LIMITS_TABLE1 = np.array([30.0, 40.0])
+#: (gain k, duration T) of the planner's initial guesses, tried in this order (Table 1 units).
+_CANDIDATES: tuple[tuple[float, float], ...] = tuple(
+    (gain, duration) for duration in (5.0, 6.0, 4.0, 5.5, 4.5)
+    for gain in (10.0, 2.0, 5.0, 20.0, 50.0, 100.0))
 
 
 def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_track: Array,
                   p_final: Array, knot_dt: float = 0.05,
-                  candidates: Sequence[tuple[float, float]] = (
-                      (10.0, 5.0), (2.0, 5.0), (10.0, 6.0), (5.0, 5.0), (2.0, 6.0),
-                      (10.0, 4.0), (20.0, 5.0), (20.0, 6.0)),
+                  candidates: Sequence[tuple[float, float]] = _CANDIDATES,
                   tolerance: float = 1e-3) -> SwingUpPlan:
     """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
 
@@ -436,21 +441,24 @@ class _Setup:
         # No finite limits: plan as if each joint had E0 N m (a natural scale of the arm).
         self.limits = limits
         planning = np.where(np.isfinite(limits), limits, e0)
+        # R weights are given for Table 1's 30 / 40 N m; scaled by (30 / limit)^2 so that
+        # another arm or other limits get the same relative use of the torque (Bryson).
+        r_scale = np.diag((_LIMITS_TABLE1 / planning) ** 2)
         q_bal = _diag(params["q_balance"], 6, "q_balance")
-        r_bal = _diag(params["r_balance"], 2, "r_balance")
+        r_bal = _diag(params["r_balance"], 2, "r_balance") @ r_scale
         self.k_bal, self.p_bal = _discrete_lqr(model, q_bal, r_bal, dt)
         a_h, b_h = model.linearize(q_eq=_HANGING)
         k_h, _, _ = control.lqr(a_h, b_h, _diag(params["q_hanging"], 6, "q_hanging"),
-                                _diag(params["r_hanging"], 2, "r_hanging"))
+                                _diag(params["r_hanging"], 2, "r_hanging") @ r_scale)
         self.k_hang = np.asarray(k_h)
         self.plan = plan_swing_up(model, margin * planning, dt,
                                   _diag(params["q_track"], 6, "q_track"),
-                                  _diag(params["r_track"], 2, "r_track"), self.p_bal)
+                                  _diag(params["r_track"], 2, "r_track") @ r_scale, self.p_bal)
         level = params["roa_level"]
         if level is None:
             scale = float(self.p_bal[0, 0])
-            level = estimate_roa_level(model, self.k_bal, self.p_bal, planning / margin
-                                       if not np.all(np.isfinite(limits)) else limits,
+            # Unlimited: verify with the planning scale as a (conservative) saturation.
+            level = estimate_roa_level(model, self.k_bal, self.p_bal, planning,
                                        scale * np.geomspace(1e-3, 0.3, 12))
             if level <= 0:
                 raise ControllerError("roa_level: no verified level set of the saturated "
