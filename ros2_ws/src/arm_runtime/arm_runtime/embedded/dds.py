@@ -263,6 +263,16 @@ class Participant:
         delete_entity(self.dp)
 
 
+def _matched_handles(query: Any) -> list[int]:
+    """cyclonedds-python counts, then fills: a match in between raises IndexError; retry."""
+    for _ in range(5):
+        try:
+            return list(query())
+        except IndexError:
+            continue
+    return []
+
+
 class RawWriter:
     """A DataWriter that writes pre-serialized CDR bytes."""
 
@@ -299,13 +309,14 @@ class RawWriter:
         return bytes(self._writer.guid.bytes)
 
     def matched_count(self) -> int:
-        return len(self._writer.get_matched_subscriptions())
+        # One C call; get_matched_subscriptions() makes two and races with new matches.
+        return int(self._writer.get_publication_matched_status().current_count)
 
     def matched_subscriptions(self) -> list[Any]:
         from cyclonedds.builtin import DcpsEndpoint
 
         out: list[DcpsEndpoint] = []
-        for handle in self._writer.get_matched_subscriptions():
+        for handle in _matched_handles(self._writer.get_matched_subscriptions):
             try:
                 data = self._writer.get_matched_subscription_data(handle)
             except Exception:  # the reader left between the two calls
@@ -347,7 +358,7 @@ class RawReader:
 
     def matched_publications(self) -> list[Any]:
         out = []
-        for handle in self._reader.get_matched_publications():
+        for handle in _matched_handles(self._reader.get_matched_publications):
             try:
                 out.append(self._reader.get_matched_publication_data(handle))
             except Exception:
@@ -355,7 +366,7 @@ class RawReader:
         return out
 
     def matched_count(self) -> int:
-        return len(self._reader.get_matched_publications())
+        return int(self._reader.get_subscription_matched_status().current_count)
 
     def matched_publication(self, handle: int) -> Any:
         """Discovery data of the matched writer with this instance handle (None if gone)."""
