@@ -15,6 +15,7 @@ from arm_runtime.embedded.messages import get_message, normalize_type_name
 from arm_runtime.embedded.qos import HistoryPolicy, QoSProfile, qos_profile_clock
 from arm_runtime.verbs._common import SubParsers, adaptive_qos, cli_node, publisher_profiles
 
+BAG_VERBS_GROUP = "armctl.bag_verbs"
 # Graph plumbing a recorder skips with -a (rosbag2 records /rosout etc.; we have none).
 _SKIP = {"/ros_discovery_info"}
 
@@ -239,3 +240,10 @@ def register(sub: SubParsers) -> None:
     p = verbs.add_parser("info", help="print a bag's summary")
     p.add_argument("bag")
     p.set_defaults(func=_info)
+
+    # Other packages add bag sub-verbs (e.g. ``report``) with an entry point in
+    # ``armctl.bag_verbs`` naming a callable that receives these sub-parsers.
+    from importlib.metadata import entry_points
+
+    for ep in sorted(entry_points(group=BAG_VERBS_GROUP), key=lambda e: e.name):
+        ep.load()(verbs)
