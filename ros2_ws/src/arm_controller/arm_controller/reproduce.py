@@ -26,6 +26,7 @@ from .bag_report import plot_bag
 from .base import make_controller
 from .episode import EpisodeConfig, PlantOptions, run_episode, simulate
 from .lai2011 import Lai2011Controller
+from .sweep import SweepGrid, plot_success_map, run_sweep, sweep_summary
 
 X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
 
@@ -41,6 +42,9 @@ PAPER_F = np.array([[-5.928, 36.918, 13.816, 0.772, 4.242, 2.771],
                     [130.093, 105.894, 27.718, 35.949, 21.376, 7.702]])
 CLAIMS = {"t1": 15.85, "t2": 19.32, "done_within": 25.0, "tau1_max": 30.0, "tau3_max": 40.0}
 RK4_REAL_AXIS_LIMIT = 2.785   # |lambda dt| where classical RK4 stops being stable on R^-
+SWEEP_POINTS = 20
+SWEEP_DURATION = 100.0
+_SWEEP_MARK = "<!-- sweep section -->"
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,33 @@ def _longest_interval(summary: dict[str, Any], mode: str) -> float:
     return longest
 
 
+def _sweep_section(sweeps: dict[str, dict[str, Any]]) -> str:
+    lines = [
+        "## 4. Over the whole circle: success maps of the printed law\n",
+        f"`armctl sweep` equivalent: Table 1, unlimited torque, printed gains, "
+        f"{SWEEP_POINTS} x {SWEEP_POINTS} starts q1(0), q3(0) in [-pi, pi) (zero velocity, "
+        f"q2(0) = 0; includes the hanging rest [pi, 0, 0, 0, 0, 0]), {SWEEP_DURATION:.0f} s "
+        "each, vectorized batch simulation (same plant and law as the episodes).\n",
+        "| policy | success rate | median time to balance (s) | hanging rest balanced | "
+        "diverged | peak tau1 median / max (N m) | peak tau3 median / max (N m) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for policy, s in sweeps.items():
+        lines.append(
+            f"| {policy} | {s['success_rate']:.1%} ({s['successes']}/{s['count']}) | "
+            f"{_fmt(s['median_time_to_balance'])} | {_fmt(s['hanging_rest_balanced'])} | "
+            f"{s['diverged']} | {s['peak_effort_median'][0]:.0f} / {s['peak_effort_max'][0]:.0f} "
+            f"| {s['peak_effort_median'][1]:.0f} / {s['peak_effort_max'][1]:.0f} |")
+    lines.append("")
+    for policy in sweeps:
+        lines.append(f"![success map, {policy}](figures/lai2011_sweep_{policy}.png)\n")
+    if not all(s["hanging_rest_balanced"] for s in sweeps.values()):
+        lines.append("At the hanging rest q3 = dq3 = 0 already satisfies eq. (10) but x4 = 0 and "
+                     "F3 = 0, so laws (19) and (13) give tau1 = tau3 = 0 at an equilibrium: the "
+                     "energy never rises.\n")
+    return "\n".join(lines) + "\n"
+
+
 def _fmt(value: Any, digits: int = 2) -> str:
     if value is None:
         return "never"
@@ -176,6 +207,21 @@ def main(out_dir: Path) -> int:
               f"t_pump={summary['mode_entered_at']['pumping']} "
               f"t_bal={summary['mode_entered_at']['balance']}")
 
+    sweeps: dict[str, dict[str, Any]] = {}
+    grid = SweepGrid(("q1", "q3"), (SWEEP_POINTS, SWEEP_POINTS))
+    for policy in ("paper", "latched"):
+        result = run_sweep(table1, "lai2011", {"policy": policy}, None, PlantOptions(),
+                           grid.states(), EpisodeConfig(duration=SWEEP_DURATION),
+                           progress=False)
+        plot_success_map(figures / f"lai2011_sweep_{policy}.png", grid, result,
+                         f"lai2011 ({policy}), Table 1, unlimited: success "
+                         f"{result.balanced.mean():.1%} of {result.balanced.size}")
+        hanging = np.flatnonzero(np.isclose(np.cos(result.x0[:, 0]), -1.0)
+                                 & np.isclose(result.x0[:, 2], 0.0))
+        sweeps[policy] = {**sweep_summary(result),
+                          "hanging_rest_balanced": bool(result.balanced[hanging].all())}
+        print(f"  sweep {policy}: success {result.balanced.mean():.1%}")
+
     rate_1k, horizon = _v1_decay_rate(table1, 1e-3, 20.0)
     rate_10k, _ = _v1_decay_rate(table1, 1e-4, 20.0)
     eta1 = float(ctrl1.params["eta1"])
@@ -190,6 +236,7 @@ def main(out_dir: Path) -> int:
 
     text = _report(a, b, k, closed, summaries, rate_1k, rate_10k, horizon, eta1, t1_bound,
                    v1_at_claim, rho1, rho2, pump, time.perf_counter() - started)
+    text = text.replace(_SWEEP_MARK, _sweep_section(sweeps))
     (out_dir / "reproduction-lai2011.md").write_text(text)
     print(f"wrote {out_dir / 'reproduction-lai2011.md'}")
     return 0
@@ -366,6 +413,7 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       f"(balanced at the end: {_fmt(lat['balanced'])}; transitions: "
       + "; ".join(f"{tr['time']:.2f} s {tr['from'] or 'start'} -> {tr['to']}"
                   for tr in lat["transitions"]) + ").\n")
+    w(_SWEEP_MARK)
     w("## Torque-limited controller (issue 7)\n")
     w("The printed law does not meet the paper's torque claims (above). The `torque_limited` "
       "controller of issue 7, designed for the 30 / 40 N m limits, and its measurements are "
