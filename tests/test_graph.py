@@ -255,6 +255,17 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     assert statuses[-1].mode == "balance" and statuses[0].controller == "lai2011"
     assert all(m.compute_time > 0 for m in statuses)
 
+    # armctl bag report reads the same bag to the same metrics.
+    report = subprocess.run([*ARMCTL, "bag", "report", str(out / "bag"), "--torque-limit",
+                             "30,40", "--out", str(tmp_path / "report")],
+                            env=env, capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stderr
+    again = json.loads((tmp_path / "report" / "summary.json").read_text())
+    for key in ("balanced", "time_to_balance", "peak_effort", "integral_tau_squared_total",
+                "saturated_fraction", "message_counts"):
+        assert again[key] == summary[key], key
+    assert (tmp_path / "report" / "modes.png").exists()
+
 
 def test_two_lockstep_runs_write_identical_bags(env: dict[str, str], tmp_path: Path) -> None:
     sets = ("graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false")

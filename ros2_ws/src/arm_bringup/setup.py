@@ -27,7 +27,7 @@ setup(
         "console_scripts": ["graph_recorder = arm_bringup.recorder_node:main"],
         "armctl.verbs": [
             "launch = arm_bringup.launcher:register_launch",
-            "bag-report = arm_bringup.cli:register_bag_report",
+            "bag = arm_bringup.cli:register_bag_report",
         ],
     },
 )
