@@ -206,7 +206,10 @@ class Participant:
 
         ensure_dds_config()
         self.domain_id = domain_id
-        self.dp = DomainParticipant(domain_id)
+        from cyclonedds.qos import Policy, Qos
+
+        # rcl's default enclave, as rmw_cyclonedds puts it in the participant's USER_DATA.
+        self.dp = DomainParticipant(domain_id, qos=Qos(Policy.Userdata(b"enclave=/;")))
         self.waitset = WaitSet(self.dp._ref)
         self.guard = GuardCondition(self.dp)
         self.waitset.attach(self.guard._ref)
