@@ -21,6 +21,8 @@ from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
 
+from arm_runtime.errors import ExternalShutdownException
+
 VERBS_GROUP = "armctl.verbs"
 REPRODUCERS_GROUP = "armctl.reproducers"
 EXIT_USAGE = 2
@@ -86,6 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except ExternalShutdownException:
+        return 0  # SIGTERM while spinning: a requested, clean stop
     return code
 
 

@@ -59,6 +59,16 @@ def _is_transient_local(qos: Any) -> bool:
         return False
 
 
+def _depth(qos: Any) -> int:
+    from cyclonedds.qos import Policy
+
+    try:
+        depth = int(qos[Policy.History].depth)
+    except (KeyError, TypeError, AttributeError):
+        return 10  # keep-all or unknown: rosbag2's default depth
+    return depth if depth > 0 else 10
+
+
 def publisher_profiles(node: Any, topic: str) -> list[QoSProfile]:
     """The offered QoS of the topic's current publishers (reliability and durability)."""
     dds_name = "rt" + topic
@@ -67,7 +77,7 @@ def publisher_profiles(node: Any, topic: str) -> list[QoSProfile]:
         if e.is_writer and e.topic_name == dds_name:
             out.append(
                 QoSProfile(
-                    depth=10,
+                    depth=_depth(e.qos),
                     reliability=ReliabilityPolicy.RELIABLE
                     if _is_reliable(e.qos)
                     else ReliabilityPolicy.BEST_EFFORT,
