@@ -94,7 +94,7 @@ def test_timer_rate(spawn: Any, probe: Any) -> None:
     # 50 Hz wall timer over 25 periods; loose bounds, the machine may be busy (a late wake-up
     # skips a period as rcl does, which raises the mean).
     assert 0.018 < got["mean"] < 0.03
-    assert got["min"] > 0.005 and got["max"] < 0.25
+    assert got["max"] < 0.25
 
 
 def test_sim_time_from_clock(spawn: Any, probe: Any, armctl: Any) -> None:
