@@ -200,3 +200,23 @@ def test_seam_prefers_real_rclpy_and_honours_override(tmp_path: Path) -> None:
             [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=30
         )
         assert out.stdout.strip() == expected, out.stderr
+
+
+def test_transient_local_reaches_late_joiner(ctx: Any) -> None:
+    String = api.get_message("std_msgs/msg/String")
+    latched = api.QoSProfile(depth=1, durability=api.DurabilityPolicy.TRANSIENT_LOCAL)
+    api.Node("early", context=ctx).create_publisher(String, "/desc", latched).publish(
+        String(data="urdf")
+    )
+    late_ctx = api.Context()
+    api.init(args=[], context=late_ctx)
+    try:
+        late = api.Node("late", context=late_ctx)
+        got: list[Any] = []
+        late.create_subscription(String, "/desc", got.append, latched)
+        deadline = time.monotonic() + 5
+        while not got and time.monotonic() < deadline:
+            api.spin_once(late, timeout_sec=0.1)
+        assert got == [String(data="urdf")]
+    finally:
+        late_ctx.try_shutdown()
