@@ -220,3 +220,13 @@ def test_transient_local_reaches_late_joiner(ctx: Any) -> None:
         assert got == [String(data="urdf")]
     finally:
         late_ctx.try_shutdown()
+
+
+def test_graph_queries(ctx: Any) -> None:
+    node = api.Node("grapher", context=ctx, namespace="/arm")
+    node.create_publisher(api.get_message("std_msgs/msg/String"), "chatter", 10)
+    assert ("/arm/chatter", ["std_msgs/msg/String"]) in node.get_topic_names_and_types()
+    assert node.count_publishers("chatter") == 1 and node.count_subscribers("chatter") == 0
+    services = dict(node.get_service_names_and_types())
+    assert services["/arm/grapher/get_parameters"] == ["rcl_interfaces/srv/GetParameters"]
+    assert ("grapher", "/arm") in node.get_node_names_and_namespaces()

@@ -784,6 +784,26 @@ class Node:
 
         return graph.count_endpoints(self._context, self._resolve(topic_name), publishers=False)
 
+    def get_topic_names_and_types(self) -> list[tuple[str, list[str]]]:
+        from arm_runtime.embedded import graph
+
+        found = graph.topic_names_and_types(self._context)
+        return [(name, sorted(types)) for name, types in sorted(found.items())]
+
+    def get_service_names_and_types(self) -> list[tuple[str, list[str]]]:
+        from arm_runtime.embedded import graph
+
+        found = graph.service_names_and_types(self._context)
+        return [(name, sorted(types)) for name, types in sorted(found.items())]
+
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        from arm_runtime.embedded import graph
+
+        return [(name, ns) for ns, name in graph.node_names(self._context)]
+
+    def get_node_names(self) -> list[str]:
+        return [name for name, _ns in self.get_node_names_and_namespaces()]
+
     def destroy_node(self) -> bool:
         if self._destroyed:
             return True
