@@ -17,9 +17,9 @@ import os
 import threading
 import time
 import weakref
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from arm_runtime.embedded.context import Context, get_default_context
 from arm_runtime.errors import ExternalShutdownException
@@ -131,6 +131,19 @@ class MutuallyExclusiveCallbackGroup(CallbackGroup):
 
     def ending_execution(self) -> None:
         self._busy = False
+
+
+class Waitable(Protocol):
+    """What an executor dispatches: subscriptions, services and timers implement it."""
+
+    callback_group: CallbackGroup
+    # The read condition reported by the waitset when there is data; None for timers,
+    # which the executor checks on every round.
+    _cond_ref: int | None
+
+    def _take_ready(self) -> Callable[[], None] | None:
+        """Take what is ready and return the work to run, or None."""
+        ...
 
 
 class Executor:
@@ -392,8 +405,3 @@ def spin_until_future_complete(
 ) -> None:
     """``rclpy.spin_until_future_complete``."""
     _with_node(node, executor, lambda e: e.spin_until_future_complete(future, timeout_sec))
-
-
-def iter_waitables(nodes: Iterable[Node]) -> Iterable[Any]:
-    for node in nodes:
-        yield from node._waitables()

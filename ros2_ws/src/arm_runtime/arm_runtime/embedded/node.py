@@ -26,6 +26,7 @@ from arm_runtime.embedded.executors import (
     CallbackGroup,
     Future,
     MutuallyExclusiveCallbackGroup,
+    Waitable,
     in_executor_thread,
 )
 from arm_runtime.embedded.logs import RcutilsLogger
@@ -91,6 +92,8 @@ def _join_request(guid: int, seq: int, body: bytes) -> bytes:
 
 
 class _Entity:
+    """Base of the executor's ``Waitable`` entities (see ``executors.Waitable``)."""
+
     callback_group: CallbackGroup
     _cond_ref: int | None = None  # the read condition the executor's waitset reports
 
@@ -560,7 +563,7 @@ class Node:
         self._timers: list[Timer] = []
         self._services: list[Service] = []
         self._clients: list[Client] = []
-        self._waitable_list: list[_Entity] = []
+        self._waitable_list: list[Waitable] = []
         self._destroyed = False
         self._participant = participant
 
@@ -637,7 +640,7 @@ class Node:
         if participant is not None:
             participant.wake()
 
-    def _waitables(self) -> list[_Entity]:
+    def _waitables(self) -> list[Waitable]:
         return self._waitable_list
 
     def _forget(self, entity: Any) -> None:
