@@ -8,7 +8,8 @@
    /joint_states stamps, by a third process. Steps that ran a period or more after their due
    time are reported too. The sim -> controller -> sim latency is the sim's own measure: from
    publishing a state to the arrival of the next command (p50 / p99).
-2. Lockstep: the whole graph (``armctl launch arm_bringup swingup``, with the recorder) for
+2. Lockstep: sim_node + swingup alone for ``--lockstep-sim-s`` s of wall time, then the
+   whole graph (``armctl launch arm_bringup swingup``, with the recorder) for
    ``--lockstep-sim-s`` s of sim time; steps per second from the sim's statistics line.
 3. Baseline: the headless episode (arm_controller.episode.simulate, same controller, plant
    and limits, one process, no DDS) over the same sim time.
@@ -39,7 +40,9 @@ STATS = re.compile(r"(\d+) steps \(([\d.]+) s sim time\) in ([\d.]+) s wall: (\d
                    r"latency p50 ([\d.na]+) us p99 ([\d.na]+) us")
 
 
-def _env(domain: int) -> dict[str, str]:
+def _env(section: int) -> dict[str, str]:
+    # A domain per section and per process, so a concurrent test run does not cross-talk.
+    domain = 1 + (os.getpid() * 7 + section * 61) % 232
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(domain), CYCLONEDDS_URI=loopback_config_path().as_uri(),
                ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1")
@@ -72,7 +75,7 @@ def _stats(text: str) -> dict[str, float]:
 
 def realtime(seconds: float) -> dict[str, float]:
     """Free-running sim + controller; stamp gaps seen by a separate subscriber process."""
-    env = _env(201)
+    env = _env(1)
     sim = _start([*ARMCTL, "run", "arm_sim", "sim_node", "--ros-args", "-p",
                   "command_timeout:=0.5"], env)
     ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", "--ros-args", "-p",
@@ -114,8 +117,25 @@ def realtime(seconds: float) -> dict[str, float]:
             "probe_missed_fraction": missed / max(received + missed, 1)}
 
 
+def lockstep_pair(wall_s: float) -> dict[str, float]:
+    """sim_node in lockstep with swingup only (no recorder, no server) for ``wall_s``."""
+    from arm_bringup.graph import params_file
+
+    env = _env(3)
+    params = ["--ros-args", "--params-file", str(params_file())]
+    ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", *params], env)
+    sim = _start([*ARMCTL, "run", "arm_sim", "sim_node", *params, "-p", "start_subscribers:=1"],
+                 env)
+    try:
+        time.sleep(wall_s + 4.0)        # + start-up (imports, discovery, the 0.5 s settle)
+    finally:
+        sim_out = _stop(sim)
+        _stop(ctrl)
+    return _stats(sim_out)
+
+
 def lockstep(sim_s: float) -> dict[str, float]:
-    env = _env(202)
+    env = _env(2)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         proc = subprocess.run(
@@ -157,6 +177,9 @@ def main() -> int:
           f"missing ({rt['probe_missed_fraction']:.2%}); sim -> controller -> sim latency p50 "
           f"{rt['p50_us']:.0f} us, p99 {rt['p99_us']:.0f} us", flush=True)
 
+    pair = lockstep_pair(args.lockstep_sim_s)
+    print(f"lockstep sim + controller only: {pair['steps_per_s']:.0f} steps/s = "
+          f"{pair['steps_per_s'] / 1000:.2f}x real time", flush=True)
     ls = lockstep(args.lockstep_sim_s)
     base = headless(args.lockstep_sim_s)
     print(f"lockstep graph: {ls['steps_per_s']:.0f} steps/s = {ls['steps_per_s'] / 1000:.2f}x "
