@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -55,6 +56,11 @@ def _node_params(path: Path, node: str, extra: list[str]) -> dict[str, Any]:
             target = target.setdefault(parent, {})
         target[leaf] = yaml.safe_load(value)
     return params
+
+
+def _sim_factor(log: Path, fallback: float) -> float:
+    found = re.findall(r"real-time factor ([\d.]+)", log.read_text()) if log.exists() else []
+    return float(found[-1]) if found else fallback
 
 
 def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
@@ -135,7 +141,9 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         "dt": float(sim.get("dt") or 1.0 / float(sim.get("rate_hz", 1000.0))),
         "control_dt": 1.0 / float(sim.get("rate_hz", 1000.0)),
         "diverged_at": None, "wall_time_s": wall,
-        "real_time_factor": summary["duration_s"] / max(wall, 1e-9),
+        # The sim's own count (its statistics line); the launch's wall time includes start-up.
+        "real_time_factor": _sim_factor(out / "logs" / "sim_node.log",
+                                        summary["duration_s"] / max(wall, 1e-9)),
         "lockstep": bool(sim.get("lockstep", False)), "outcome": outcome,
     })
     from arm_controller.episode import write_json

@@ -14,7 +14,7 @@ from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandle
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
@@ -37,6 +37,12 @@ def generate_launch_description() -> LaunchDescription:
                 "output": LaunchConfiguration("bag"),
                 "hold_s": ParameterValue(LaunchConfiguration("hold_s"), value_type=float),
             })
+        if spec.executable == "sim_node":
+            # t = 0 waits for every /joint_states reader: swingup, the recorder and, when
+            # started, robot_state_publisher.
+            node_params.append({"start_subscribers": ParameterValue(PythonExpression(
+                ["3 if '", LaunchConfiguration("rviz_description"), "' == 'true' else 2"]),
+                value_type=int)})
         node = Node(package=spec.package, executable=spec.executable, name=spec.name,
                     parameters=node_params, output="screen")
         if spec.ends_run:
