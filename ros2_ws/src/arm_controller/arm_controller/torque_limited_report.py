@@ -11,7 +11,7 @@ the same RK4 / ZOH / saturating plant as ``armctl episode`` and ``armctl sweep``
 3. ``torque_limited`` robustness on that grid: plant masses and inertias x0.9 and x1.1
    (controller keeps the nominal model), velocity noise 0.01 rad/s with a one-step delay,
    and both together;
-4. Table 2: the paper's x0 and the hanging rest at the smallest torque limits found.
+4. Table 2: the paper's x0 and the hanging rest at decreasing torque limits.
 
 It writes DIR/torque-limited-measured.md and DIR/figures/torque_limited_*.png.
 """
@@ -28,16 +28,15 @@ from pathlib import Path
 import numpy as np
 from arm_model import ArmModel
 
-from .base import make_batch_law, make_controller
+from .base import ControllerError, make_batch_law, make_controller
 from .episode import EpisodeConfig, PlantOptions, simulate
 from .sweep import BatchResult, SweepGrid, simulate_batch
 
 X0_PAPER = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
 LIMITS_T1 = (30.0, 40.0)
-#: Table 2 limits as fractions r of the arm's E0 (tau1 = r E0, tau3 = 4/3 r E0, Table 1's
-#: 30 / 40 N m is r = 0.625); the smallest one that balanced from x0 and the hanging rest in
-#: the search recorded in docs/torque-limited.md.
-TABLE2_RATIO = 0.4
+#: Table 2 limits as fractions r of the arm's E0 (tau1 = r E0, tau3 = 4/3 r E0; Table 1's
+#: 30 / 40 N m is r = 0.625), tried in this order.
+TABLE2_RATIOS = (0.625, 0.5, 0.4, 0.3)
 
 
 @dataclass(frozen=True)
@@ -212,19 +211,28 @@ def main(out_dir: Path, points: int = 20, duration: float = 40.0) -> int:
 
     t2 = ArmModel.from_preset("lai2011_table2")
     e0 = t2.upright_energy
-    lim2 = (round(TABLE2_RATIO * e0, 3), round(TABLE2_RATIO * e0 * 4 / 3, 3))
-    case2 = Case(f"torque_limited, {lim2[0]}/{lim2[1]}", "torque_limited", lim2,
-                 PlantOptions(torque_limits=lim2))
     x02 = np.array([X0_PAPER, [math.pi, 0, 0, 0, 0, 0]])
-    r2 = _run(t2, case2, x02, duration)
-    lines += ["", f"## Table 2 (E0 = {e0:.3f} J), limits {lim2[0]} / {lim2[1]} N m "
-              f"(r = {TABLE2_RATIO} E0)", "",
-              "| start | balanced | time to balance (s) | peak tau1 | peak tau3 | "
-              "final wrapped max abs x |", "|---|---|---|---|---|---|"]
-    for i, name in enumerate(("paper's x0", "hanging rest")):
-        lines.append(f"| {name} | {bool(r2.balanced[i])} | {_fmt(r2.time_to_balance[i])} | "
-                     f"{r2.peak_effort[i, 0]:.3f} | {r2.peak_effort[i, 1]:.3f} | "
-                     f"{np.max(np.abs(r2.final_state[i])):.1e} |")
+    lines += ["", f"## Table 2 (E0 = {e0:.3f} J): decreasing torque limits", "",
+              "Limits tau1 = r E0, tau3 = 4/3 r E0 (Table 1's 30 / 40 N m is r = 0.625); "
+              "each row is a fresh plan for those limits.", "",
+              "| r | limits (N m) | plan | start | balanced | time to balance (s) | "
+              "peak tau1 | peak tau3 | final wrapped max abs x |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for ratio in TABLE2_RATIOS:
+        lim2 = (round(ratio * e0, 3), round(ratio * e0 * 4 / 3, 3))
+        case2 = Case("t2", "torque_limited", lim2, PlantOptions(torque_limits=lim2))
+        try:
+            r2 = _run(t2, case2, x02, duration)
+        except ControllerError as exc:
+            lines.append(f"| {ratio} | {lim2[0]} / {lim2[1]} | none: {exc} | | | | | | |")
+            print(f"[table2] r = {ratio}: no plan", file=sys.stderr)
+            continue
+        for i, name in enumerate(("paper's x0", "hanging rest")):
+            lines.append(f"| {ratio} | {lim2[0]} / {lim2[1]} | found | {name} | "
+                         f"{bool(r2.balanced[i])} | {_fmt(r2.time_to_balance[i])} | "
+                         f"{r2.peak_effort[i, 0]:.3f} | {r2.peak_effort[i, 1]:.3f} | "
+                         f"{np.max(np.abs(r2.final_state[i])):.1e} |")
+        print(f"[table2] r = {ratio} done", file=sys.stderr)
 
     _plot_episode(t1, figs / "torque_limited_x0.png")
     lines += ["", "![x0 episode](figures/torque_limited_x0.png)", "",
