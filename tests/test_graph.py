@@ -201,6 +201,20 @@ def _headless_balance_time() -> float:
     return next(tr.time for tr in result.transitions if tr.to_mode == "balance")
 
 
+def _episode_summary(out: Path) -> dict[str, Any]:
+    """summary.json of a (short) headless ``armctl episode``, for its keys."""
+    from arm_controller.base import make_controller
+    from arm_controller.episode import EpisodeConfig, PlantOptions, run_episode
+    from arm_model import ArmModel
+
+    model = ArmModel.from_source("lai2011_table1")
+    ctrl = make_controller("lai2011", model, None, [30.0, 40.0])
+    run_episode(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
+                EpisodeConfig(duration=0.05), out, PlantOptions(torque_limits=(30.0, 40.0)),
+                plots=False)
+    return dict(json.loads((out / "summary.json").read_text()))
+
+
 def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: Path) -> None:
     out = tmp_path / "run"
     launch = _launch(env, out, plots=True)
@@ -223,6 +237,9 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     assert bad.returncode == 0 and "success=False" in bad.stdout and "no_such_arm" in bad.stdout
 
     summary = json.loads((out / "summary.json").read_text())
+    episode = _episode_summary(tmp_path / "episode")
+    assert set(episode) <= set(summary), set(episode) - set(summary)   # armctl episode's keys
+    assert set(episode["plant"]) == set(summary["plant"])
     assert summary["balanced"] is True and summary["final_in_balance_region"] is True
     # Lockstep makes the graph the headless episode, to the millisecond.
     assert summary["time_to_balance"] == pytest.approx(_headless_balance_time(), abs=1.5e-3)

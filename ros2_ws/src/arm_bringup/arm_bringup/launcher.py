@@ -134,8 +134,10 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     name = str(ctrl.get("controller", "lai2011"))
     summary.update({
         "x0": sim.get("initial_state"), "model": model.params.name,
-        "plant": {"torque_limits": limits, "noise_position": sim.get("noise_position", 0.0),
-                  "noise_velocity": sim.get("noise_velocity", 0.0), "seed": sim.get("seed", 0)},
+        "plant": {"scale": 1.0, "settings": {}, "torque_limits": limits,
+                  "noise_position": sim.get("noise_position", 0.0),
+                  "noise_velocity": sim.get("noise_velocity", 0.0), "seed": sim.get("seed", 0),
+                  "delay_steps": 0},
         "controller": name, "parameters": ctrl.get(name, {}),
         "controller_torque_limits": ctrl.get("torque_limits") or None,
         "dt": float(sim.get("dt") or 1.0 / float(sim.get("rate_hz", 1000.0))),
