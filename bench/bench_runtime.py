@@ -8,8 +8,9 @@ Same run, same machine, loopback only (the shipped Cyclone config), separate pro
 2. the same unpaced (as fast as the publisher can go) for throughput;
 3. service round trip (sequential request/response, as a lockstep loop does): p50/p99.
 
-Prints a table and the runtime/raw ratios (target: at most 1.5). Not part of the test suite;
-``python bench/bench_runtime.py [--seconds S] [--calls N]``.
+Prints a table of medians over interleaved repetitions and the runtime/raw ratios (target: at
+most 1.5). Not part of the test suite;
+``python bench/bench_runtime.py [--seconds S] [--calls N] [--repeat R]``.
 """
 
 # No "from __future__ import annotations": cyclonedds resolves IdlStruct annotations at run time.
@@ -398,6 +399,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="duration of each pub/sub run")
     parser.add_argument("--calls", type=int, default=2000, help="service calls per run")
+    parser.add_argument("--repeat", type=int, default=3, help="interleaved runs (median kept)")
     parser.add_argument("--role", help=argparse.SUPPRESS)
     parser.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -419,11 +421,18 @@ def main() -> int:
     env = dict(os.environ)
     env.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 80))
     env["ARM_RUNTIME"] = "embedded"
-    results: dict[str, dict[str, Any]] = {}
-    for kind in ("raw", "rt"):
-        results[f"{kind}_1khz"] = _pair(kind, 1000.0, args.seconds, env)
-        results[f"{kind}_max"] = _pair(kind, 0.0, args.seconds, env)
-        results[f"{kind}_srv"] = _service(kind, args.calls, env)
+    # Interleave raw and runtime runs and keep the median of each metric, so that load from
+    # other processes on the machine hits both sides alike.
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for _ in range(args.repeat):
+        for kind in ("raw", "rt"):
+            runs.setdefault(f"{kind}_1khz", []).append(_pair(kind, 1000.0, args.seconds, env))
+            runs.setdefault(f"{kind}_max", []).append(_pair(kind, 0.0, args.seconds, env))
+            runs.setdefault(f"{kind}_srv", []).append(_service(kind, args.calls, env))
+    results = {
+        case: {key: _percentile([r[key] for r in rs], 0.5) for key in rs[0]}
+        for case, rs in runs.items()
+    }
 
     print(f"{'metric':38s} {'raw':>12s} {'runtime':>12s} {'ratio':>8s}")
     rows = [

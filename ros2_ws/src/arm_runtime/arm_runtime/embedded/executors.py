@@ -40,7 +40,8 @@ class Future:
     """``rclpy.task.Future``."""
 
     def __init__(self, *, executor: Any = None) -> None:
-        self._done = threading.Event()
+        self._done = False
+        self._event: threading.Event | None = None  # only for threads that block in wait()
         self._result: Any = None
         self._exception: BaseException | None = None
         self._cancelled = False
@@ -48,13 +49,13 @@ class Future:
         self._lock = threading.Lock()
 
     def done(self) -> bool:
-        return self._done.is_set()
+        return self._done
 
     def cancelled(self) -> bool:
         return self._cancelled
 
     def cancel(self) -> None:
-        if not self.done():
+        if not self._done:
             self._cancelled = True
             self._finish()
 
@@ -76,23 +77,32 @@ class Future:
 
     def _finish(self) -> None:
         with self._lock:
-            if self._done.is_set():
+            if self._done:
                 return
-            self._done.set()
+            self._done = True
+            event = self._event
             callbacks, self._callbacks = self._callbacks, []
+        if event is not None:
+            event.set()
         for callback in callbacks:
             callback(self)
 
     def add_done_callback(self, callback: Callable[[Future], None]) -> None:
         with self._lock:
-            if not self._done.is_set():
+            if not self._done:
                 self._callbacks.append(callback)
                 return
         callback(self)
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until done (embedded extra; rclpy users spin instead)."""
-        return self._done.wait(timeout)
+        with self._lock:
+            if self._done:
+                return True
+            if self._event is None:
+                self._event = threading.Event()
+            event = self._event
+        return event.wait(timeout)
 
 
 class CallbackGroup:
