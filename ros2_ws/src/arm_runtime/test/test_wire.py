@@ -307,7 +307,7 @@ def test_service_bytes_and_header(ctx: Any, raw_dp: DomainParticipant) -> None:
 
 def test_request_example_from_notes(ctx: Any) -> None:
     """The framing helper reproduces the notes' AddTwoInts layout (header then body)."""
-    from arm_runtime.embedded.node import _join_request
+    from arm_runtime.embedded.services import _join_request
 
     body = b"\x00\x01\x00\x00" + (2).to_bytes(8, "little") + (3).to_bytes(8, "little")
     framed = _join_request(0x1122334455667788, 1, body)
