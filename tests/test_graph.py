@@ -299,26 +299,36 @@ def test_two_lockstep_runs_write_identical_bags(env: dict[str, str], tmp_path: P
     assert counts["/joint_states"] == 1501 and counts["/effort_controller/commands"] == 1501
 
 
-def test_watchdog_zeroes_torque_when_the_controller_dies(procs: Procs, probe: Probe) -> None:
-    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.1")
+@pytest.mark.parametrize("lockstep", [False, True], ids=["real_time", "lockstep"])
+def test_watchdog_zeroes_torque_when_the_controller_dies(procs: Procs, probe: Probe,
+                                                         lockstep: bool) -> None:
+    # In lockstep the sim waits lockstep_timeout for the dead controller, then steps on in
+    # real time, so the watchdog still fires; a restarted controller resumes the lockstep.
+    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.1",
+               f"lockstep:={str(lockstep).lower()}", "lockstep_timeout:=0.5",
+               "start_subscribers:=2")
     procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
 
-    def effort_on() -> bool:
-        return bool(probe.states) and any(abs(e) > 1e-6 for e in probe.states[-1].effort)
+    def driven(since: int) -> bool:
+        """The controller's torque in at least 100 states from index ``since`` on."""
+        return sum(any(abs(e) > 1e-6 for e in m.effort) for m in probe.states[since:]) >= 100
 
-    probe.spin_until(effort_on, 60, "the controller's torque in /joint_states")
+    probe.spin_until(lambda: driven(0), 60, "the controller's torque in /joint_states")
     procs.kill("swingup")
     killed = len(probe.states)
-    probe.spin_until(lambda: len(probe.states) > killed + 400, 10, "joint states")
+    probe.spin_until(lambda: len(probe.states) > killed + 400, 20, "joint states")
     tail = probe.states[-200:]
     assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in tail)
     assert procs.log("sim").count("watchdog:") == 1
+    if lockstep:
+        assert procs.log("sim").count("lockstep: no command within 0.5 s") == 1
 
     procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
     restarted = len(probe.states)
-    probe.spin_until(lambda: len(probe.states) > restarted and effort_on(), 60,
-                     "torque after the restart")
+    probe.spin_until(lambda: driven(restarted), 60, "torque after the restart")
     assert procs.log("sim").count("watchdog:") == 1
+    if lockstep:
+        probe.spin_until(lambda: "commands are back" in procs.log("sim"), 10, "resync")
 
 
 def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
