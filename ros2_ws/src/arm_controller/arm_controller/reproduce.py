@@ -261,8 +261,8 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       "controller at 1 kHz, x0 = [pi, 0, pi/8, 0, 0, 0], printed gains eta1 = 0.058, eta2 = 5.0, "
       "lambda1..3 = pi/6, lambda4 = 0.5 J, rho1 = 1e-4 rad, rho2 = 1e-6 rad/s, Q = I6, R = I2). "
       f"Wall time of the whole reproduction: {elapsed:.0f} s.\n")
-    w("Reproduce: `armctl reproduce lai2011 --out DIR` (about 4 min on a loaded 2-core "
-      "machine). Single runs: `armctl episode --preset lai2011_table1 --controller lai2011 "
+    w("Reproduce: `armctl reproduce lai2011 --out DIR` (wall time above). Single runs: "
+      "`armctl episode --preset lai2011_table1 --controller lai2011 "
       "--duration 100 [--torque-limit 30,40] [--set policy=latched] [--set eta1=0.58] --out DIR` "
       "writes DIR/summary.json, DIR/bag (MCAP) and the plots; `armctl sweep --points 20 --out "
       "DIR` maps the success over q1(0) x q3(0).\n")
