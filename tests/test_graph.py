@@ -362,3 +362,16 @@ def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
     reply = probe.call("/sim_node/set_state", "arm_interfaces/srv/SetState",
                        position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0])
     assert reply.success, reply.message
+
+
+@pytest.mark.parametrize("arg, message", [
+    ("controller:=no_such_law", "unknown controller 'no_such_law'"),
+    ("status_rate_hz:=-1.0", "parameter status_rate_hz must be a number > 0"),
+    ("lai2011.eta1:=-3.0", "eta1"),
+    ("torque_limits:=[30.0]", "torque_limits must be 2 positive values"),
+])
+def test_swingup_exits_2_on_a_bad_parameter(env: dict[str, str], arg: str, message: str) -> None:
+    result = subprocess.run([*ARMCTL, "run", "arm_controller", "swingup", "--ros-args", "-p", arg],
+                            env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert message in result.stdout + result.stderr

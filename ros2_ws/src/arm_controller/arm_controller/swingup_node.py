@@ -99,9 +99,20 @@ class SwingupNode(rclpy.Node):
         super().__init__("swingup")
         p = {name: self._declare(name, default, text)
              for name, (default, text) in PARAMETERS.items()}
-        self.model = ArmModel.from_source(str(p["model"]))
-        name = str(p["controller"])
-        limits = [float(v) for v in p["torque_limits"]] if p["torque_limits"] else None
+        for key in ("model", "controller"):
+            if not isinstance(p[key], str) or not p[key]:
+                raise ValueError(f"parameter {key} must be a non-empty string (got {p[key]!r})")
+        limits_value = p["torque_limits"]
+        if limits_value and (not isinstance(limits_value, list | tuple) or any(
+                isinstance(v, bool) or not isinstance(v, int | float) for v in limits_value)):
+            raise ValueError(f"parameter torque_limits must be a list of numbers "
+                             f"(got {limits_value!r})")
+        if not isinstance(p["compute_time_in_status"], bool):
+            raise ValueError(f"parameter compute_time_in_status must be true or false "
+                             f"(got {p['compute_time_in_status']!r})")
+        self.model = ArmModel.from_source(p["model"])
+        name = p["controller"]
+        limits = [float(v) for v in limits_value] if limits_value else None
         defaults = make_controller(name, self.model, None, limits).parameters()
         overrides = {}
         for key, default in defaults.items():
@@ -111,10 +122,11 @@ class SwingupNode(rclpy.Node):
         self.controller: Controller = make_controller(name, self.model, overrides, limits)
         self.n = self.model.n
         self.names = [f"joint{i + 1}" for i in range(self.n)]
-        rate = float(p["status_rate_hz"])
-        if not (math.isfinite(rate) and rate > 0):
-            raise ValueError(f"status_rate_hz must be finite and > 0 (got {rate})")
-        self.status_rate = rate
+        rate = p["status_rate_hz"]
+        if isinstance(rate, bool) or not isinstance(rate, int | float) or not (
+                math.isfinite(rate) and rate > 0):
+            raise ValueError(f"parameter status_rate_hz must be a number > 0 Hz (got {rate!r})")
+        self.status_rate = float(rate)
         self.with_compute_time = bool(p["compute_time_in_status"])
         self._status_slot = -1
         self._transitions = 0

@@ -16,8 +16,9 @@ real-time mode sim time follows the wall clock, in lockstep it is the only clock
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from arm_model import ArmModel, rk4_step
@@ -102,6 +103,42 @@ class SimConfig:
 
 
 PAPER_X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)   # Lai 2011 section 5
+
+
+def _param_float(values: Mapping[str, Any], name: str) -> float:
+    value = values[name]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SimError(f"parameter {name} must be a number (got {value!r})")
+    return float(value)
+
+
+def _param_floats(values: Mapping[str, Any], name: str) -> tuple[float, ...]:
+    value = values[name]
+    if value is None or (isinstance(value, list | tuple | bytes) and len(value) == 0):
+        return ()
+    if not isinstance(value, list | tuple) or any(
+            isinstance(v, bool) or not isinstance(v, int | float) for v in value):
+        raise SimError(f"parameter {name} must be a list of numbers (got {value!r})")
+    return tuple(float(v) for v in value)
+
+
+def config_from_parameters(values: Mapping[str, Any]) -> SimConfig:
+    """SimConfig from the node's parameter values (the SimConfig field names); a wrong type
+    raises SimError naming the parameter, ranges are checked by ``SimConfig.validate``."""
+    seed = values["seed"]
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SimError(f"parameter seed must be an integer >= 0 (got {seed!r})")
+    lockstep = values["lockstep"]
+    if not isinstance(lockstep, bool):
+        raise SimError(f"parameter lockstep must be true or false (got {lockstep!r})")
+    return SimConfig(
+        rate_hz=_param_float(values, "rate_hz"), dt=_param_float(values, "dt"),
+        initial_state=_param_floats(values, "initial_state"),
+        command_timeout=_param_float(values, "command_timeout"),
+        torque_limits=_param_floats(values, "torque_limits"),
+        noise_position=_param_float(values, "noise_position"),
+        noise_velocity=_param_float(values, "noise_velocity"), seed=seed,
+        lockstep=lockstep, lockstep_timeout=_param_float(values, "lockstep_timeout"))
 
 
 @dataclass

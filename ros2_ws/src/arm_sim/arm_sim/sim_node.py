@@ -29,8 +29,8 @@ from arm_sim.plant import (
     LockstepGate,
     Plant,
     RealTimeSchedule,
-    SimConfig,
     SimError,
+    config_from_parameters,
 )
 from arm_sim.wire import JointStateEncoder, decode_float64_array
 
@@ -77,15 +77,21 @@ class SimNode(rclpy.Node):
         for name, (default, text) in PARAMETERS.items():
             descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
             p[name] = self.declare_parameter(name, default, descriptor).value
-        config = SimConfig(
-            rate_hz=float(p["rate_hz"]), dt=float(p["dt"]),
-            initial_state=tuple(p["initial_state"] or ()),
-            command_timeout=float(p["command_timeout"]),
-            torque_limits=tuple(p["torque_limits"] or ()),
-            noise_position=float(p["noise_position"]),
-            noise_velocity=float(p["noise_velocity"]), seed=int(p["seed"]),
-            lockstep=bool(p["lockstep"]), lockstep_timeout=float(p["lockstep_timeout"]))
-        self.plant = Plant(ArmModel.from_source(str(p["model"])), config)
+        config = config_from_parameters(p)
+        if not isinstance(p["model"], str) or not p["model"]:
+            raise SimError(f"parameter model must be a preset name or YAML path "
+                           f"(got {p['model']!r})")
+        for name in ("start_subscribers",):
+            if isinstance(p[name], bool) or not isinstance(p[name], int) or p[name] < 0:
+                raise SimError(f"parameter {name} must be an integer >= 0 (got {p[name]!r})")
+        for name in ("publish_clock",):
+            if not isinstance(p[name], bool):
+                raise SimError(f"parameter {name} must be true or false (got {p[name]!r})")
+        for name in ("clock_rate_hz", "energy_rate_hz"):
+            if isinstance(p[name], bool) or not isinstance(p[name], int | float) or not (
+                    math.isfinite(p[name]) and p[name] >= 0):
+                raise SimError(f"parameter {name} must be a number >= 0 Hz (got {p[name]!r})")
+        self.plant = Plant(ArmModel.from_source(p["model"]), config)
         self.names = [f"joint{i + 1}" for i in range(self.plant.n)]
         self.lockstep = config.lockstep
         self.sim_stamps = self.lockstep or bool(p["publish_clock"])

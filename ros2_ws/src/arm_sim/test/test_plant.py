@@ -186,3 +186,47 @@ def test_real_time_schedule_catches_up_and_skips() -> None:
     assert schedule.due(100.0143, 9) == 0          # and the schedule moved on
     schedule.restart(now=200.0, steps=9)           # leaving pause: no burst
     assert schedule.due(200.0, 9) == 0 and schedule.due(200.001, 9) == 1
+
+
+def _defaults() -> dict[str, object]:
+    from arm_sim.sim_node import PARAMETERS
+
+    return {name: default for name, (default, _text) in PARAMETERS.items()}
+
+
+def test_node_parameters_map_to_the_config() -> None:
+    from arm_sim.plant import config_from_parameters
+
+    values = {**_defaults(), "rate_hz": 500, "torque_limits": [30, 40.0], "lockstep": True}
+    config = config_from_parameters(values)
+    assert config.rate_hz == 500.0 and config.torque_limits == (30.0, 40.0) and config.lockstep
+    assert config_from_parameters(_defaults()) == SimConfig()
+
+
+@pytest.mark.parametrize("name, value", [
+    ("rate_hz", "fast"), ("dt", True), ("initial_state", "pi"), ("torque_limits", [30, "x"]),
+    ("seed", -1), ("seed", 1.5), ("lockstep", "yes"), ("command_timeout", None),
+])
+def test_bad_parameter_types_name_the_parameter(name: str, value: object) -> None:
+    from arm_sim.plant import config_from_parameters
+
+    with pytest.raises(SimError, match=f"parameter {name} must be"):
+        config_from_parameters({**_defaults(), name: value})
+
+
+def test_sim_node_exits_2_on_a_bad_parameter() -> None:
+    import os
+    import subprocess
+    import sys
+
+    from arm_runtime.embedded.dds import loopback_config_path
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), ARM_RUNTIME="embedded",
+               CYCLONEDDS_URI=loopback_config_path().as_uri())
+    for arg, message in (("rate_hz:=-5.0", "rate_hz must be in (0, 100000]"),
+                         ("model:=no_such_arm", "no_such_arm")):
+        result = subprocess.run(
+            [sys.executable, "-m", "arm_runtime.cli", "run", "arm_sim", "sim_node",
+             "--ros-args", "-p", arg], env=env, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert message in result.stdout + result.stderr
