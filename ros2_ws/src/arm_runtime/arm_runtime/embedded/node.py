@@ -13,11 +13,7 @@ from typing import Any
 from arm_runtime.embedded import arguments, names
 from arm_runtime.embedded.arguments import RosArgs, parse_ros_args
 from arm_runtime.embedded.context import Context, get_default_context
-from arm_runtime.embedded.executors import (
-    CallbackGroup,
-    MutuallyExclusiveCallbackGroup,
-    Waitable,
-)
+from arm_runtime.embedded.executors import CallbackGroup, MutuallyExclusiveCallbackGroup, Waitable
 from arm_runtime.embedded.logs import RcutilsLogger
 from arm_runtime.embedded.parameters import Parameter, ParameterType, SetParametersResult
 from arm_runtime.embedded.qos import (

@@ -19,19 +19,10 @@ from typing import TYPE_CHECKING, Any
 from arm_runtime.embedded import names
 from arm_runtime.embedded.dds import RawReader, RawWriter
 from arm_runtime.embedded.entity import Entity, typehash_userdata
-from arm_runtime.embedded.executors import (
-    CallbackGroup,
-    Future,
-    in_executor_thread,
-)
+from arm_runtime.embedded.executors import CallbackGroup, Future, in_executor_thread
 from arm_runtime.embedded.messages import deserialize, serialize, type_name_of
-from arm_runtime.embedded.qos import (
-    QoSProfile,
-    to_dds_qos,
-)
-from arm_runtime.errors import (
-    SerializationError,
-)
+from arm_runtime.embedded.qos import QoSProfile, to_dds_qos
+from arm_runtime.errors import SerializationError
 
 if TYPE_CHECKING:
     from arm_runtime.embedded.node import Node

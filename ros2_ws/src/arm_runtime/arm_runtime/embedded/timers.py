@@ -6,9 +6,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from arm_runtime.embedded.entity import Entity
-from arm_runtime.embedded.executors import (
-    CallbackGroup,
-)
+from arm_runtime.embedded.executors import CallbackGroup
 from arm_runtime.embedded.timebase import Clock
 
 if TYPE_CHECKING:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -9,17 +10,10 @@ from typing import TYPE_CHECKING, Any
 from arm_runtime.embedded import names
 from arm_runtime.embedded.dds import RawReader, RawWriter
 from arm_runtime.embedded.entity import Entity, typehash_userdata
-from arm_runtime.embedded.executors import (
-    CallbackGroup,
-)
+from arm_runtime.embedded.executors import CallbackGroup
 from arm_runtime.embedded.messages import deserialize, serialize, type_name_of
-from arm_runtime.embedded.qos import (
-    QoSProfile,
-    to_dds_qos,
-)
-from arm_runtime.errors import (
-    SerializationError,
-)
+from arm_runtime.embedded.qos import QoSProfile, to_dds_qos
+from arm_runtime.errors import SerializationError
 
 if TYPE_CHECKING:
     from arm_runtime.embedded.node import Node
@@ -88,7 +82,7 @@ class Subscription(Entity):
         node: Node,
         msg_type: type[Any],
         topic: str,
-        callback: Callable[[Any], Any],
+        callback: Callable[..., Any],
         qos: QoSProfile,
         group: CallbackGroup,
         raw: bool,
@@ -100,6 +94,7 @@ class Subscription(Entity):
         self.callback = callback
         self.callback_group = group
         self.raw = raw
+        self._with_info = _wants_message_info(callback)
         participant = node.context.participant
         dds_topic = participant.topic(names.topic_to_dds(self.topic_name), self.type_name)
         self._reader = RawReader(
@@ -121,20 +116,25 @@ class Subscription(Entity):
 
     def _deliver(self, samples: list[tuple[bytes, Any]]) -> None:
         callback = self.callback
-        if self.raw:
-            for data, _info in samples:
-                callback(data)
-            return
+        with_info = self._with_info
         type_name = self.type_name
-        for data, _info in samples:
-            try:
-                msg = deserialize(data, type_name)
-            except SerializationError as exc:
-                if not self._warned:  # one warning per subscription, never a crash
-                    self._node.get_logger().warning(f"dropping sample on {self.topic_name}: {exc}")
-                    self._warned = True
-                continue
-            callback(msg)
+        for data, info in samples:
+            if self.raw:
+                msg: Any = data
+            else:
+                try:
+                    msg = deserialize(data, type_name)
+                except SerializationError as exc:
+                    if not self._warned:  # one warning per subscription, never a crash
+                        self._node.get_logger().warning(
+                            f"dropping sample on {self.topic_name}: {exc}"
+                        )
+                        self._warned = True
+                    continue
+            if with_info:
+                callback(msg, _message_info(info))
+            else:
+                callback(msg)
 
     def get_publisher_count(self) -> int:
         return self._reader.matched_count()
@@ -146,3 +146,27 @@ class Subscription(Entity):
     def destroy(self) -> None:
         self._reader.close()
         self._node._forget(self)
+
+
+def _wants_message_info(callback: Callable[..., Any]) -> bool:
+    """rclpy passes a MessageInfo dict to callbacks that take two positional arguments."""
+    try:
+        params = inspect.signature(callback).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = [
+        p
+        for p in params
+        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty
+    ]
+    return len(positional) >= 2
+
+
+def _message_info(info: Any) -> dict[str, int]:
+    """rclpy's ``MessageInfo`` keys (sequence numbers are not exposed by cyclonedds-python)."""
+    return {
+        "source_timestamp": int(info.source_timestamp),
+        "received_timestamp": time.time_ns(),
+        "publication_sequence_number": 0,
+        "reception_sequence_number": 0,
+    }
