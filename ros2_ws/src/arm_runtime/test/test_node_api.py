@@ -230,3 +230,24 @@ def test_graph_queries(ctx: Any) -> None:
     services = dict(node.get_service_names_and_types())
     assert services["/arm/grapher/get_parameters"] == ["rcl_interfaces/srv/GetParameters"]
     assert ("grapher", "/arm") in node.get_node_names_and_namespaces()
+
+
+def test_subscription_callback_with_message_info(ctx: Any) -> None:
+    node = api.Node("info", context=ctx)
+    String = api.get_message("std_msgs/msg/String")
+    got: list[tuple[Any, dict[str, int]]] = []
+
+    def on_message(msg: Any, info: dict[str, int]) -> None:
+        got.append((msg, info))
+
+    node.create_subscription(String, "/i", on_message, 10)
+    publisher = node.create_publisher(String, "/i", 10)
+    assert publisher.wait_for_subscribers(1, 5.0)
+    before = time.time_ns()
+    publisher.publish(String(data="x"))
+    deadline = time.monotonic() + 5
+    while not got and time.monotonic() < deadline:
+        api.spin_once(node, timeout_sec=0.1)
+    (msg, info), *_ = got
+    assert msg.data == "x"
+    assert before <= info["source_timestamp"] <= info["received_timestamp"]
