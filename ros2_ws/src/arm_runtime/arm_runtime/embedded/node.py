@@ -185,7 +185,7 @@ class Node:
         self,
         msg_type: type[Any],
         topic: str,
-        callback: Callable[[Any], Any],
+        callback: Callable[..., Any],
         qos_profile: QoSProfile | int,
         *,
         callback_group: CallbackGroup | None = None,
