@@ -1,7 +1,8 @@
 """``controllability_server``: ``/arm_analysis/controllability`` (arm_interfaces/Controllability).
 
 ``ros2 run arm_analysis controllability_server``; parameter ``model`` (preset or YAML path)
-answers requests whose ``model`` is empty. Each request is answered by
+answers requests whose ``model`` is empty, ``warm_up`` (default true) answers the default
+query for it once at start-up. Each request is answered by
 :func:`arm_analysis.report.answer_query`, whose report maps 1:1 to the response fields; the
 models and the symbolic work are cached there, and whole answers are cached here by request.
 A bad request (unknown model, out-of-range joint, malformed configuration, unknown test)
@@ -10,6 +11,7 @@ gets ``success: false`` and the error in ``message``; the node never dies of a r
 
 from __future__ import annotations
 
+import time
 from collections import OrderedDict
 from typing import Any
 
@@ -30,9 +32,25 @@ class ControllabilityServer(rclpy.Node):
         descriptor = ParameterDescriptor(
             description="model used when a request's model is empty (preset or YAML path)")
         self.model = str(self.declare_parameter("model", "lai2011_table1", descriptor).value)
+        warm = self.declare_parameter("warm_up", True, ParameterDescriptor(
+            description="answer the default query for `model` once at start-up, so the first "
+            "request does not wait for the symbolic work (a few seconds)")).value
         self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
         self.create_service(Controllability, "/arm_analysis/controllability", self._on_request)
         self.get_logger().info(f"serving /arm_analysis/controllability (model {self.model})")
+        self._warm_timer = self.create_timer(0.1, self._warm_up) if warm else None
+
+    def _warm_up(self) -> None:
+        if self._warm_timer is not None:
+            self._warm_timer.cancel()
+            self._warm_timer = None
+        start = time.monotonic()
+        try:
+            self._answer(Controllability.Request(model=self.model, gravity=True))
+        except Exception as exc:  # a bad default model: each request reports it
+            self.get_logger().warning(f"warm-up for {self.model!r} failed: {exc}")
+            return
+        self.get_logger().info(f"warm-up done in {time.monotonic() - start:.1f} s")
 
     def _answer(self, request: Any) -> dict[str, Any]:
         key: Key = (request.model or self.model,
