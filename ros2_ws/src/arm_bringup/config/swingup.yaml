@@ -13,7 +13,7 @@ sim_node:
     noise_velocity: 0.0
     seed: 0
     lockstep: true               # deterministic, faster than real time
-    lockstep_timeout: 1.0
+    lockstep_timeout: 5.0         # generous: a stalled (not dead) controller keeps the run exact
     start_subscribers: 2         # swingup and graph_recorder listen before t = 0
     publish_clock: true
     clock_rate_hz: 100.0         # /clock at 100 Hz of sim time: a write per step halves the speed
