@@ -162,6 +162,8 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     pending: list[Sequence[float]] = [[0.0] * m for _ in range(delay)]
     zero_full = [0.0] * n
     limit_list = limits.tolist()
+    lai_layout = active == [0, 2] and n == 3
+    lim1, lim3 = (limit_list[0], limit_list[-1])
 
     fast = n == 3
     step3 = chain3.make_rk4(chain3.Coefficients3.from_model(sim_model)) if fast else None
@@ -192,11 +194,18 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
             applied = pending.pop(0)
         else:
             applied = cmd
-        tau = list(zero_full)
-        for j in range(m):
-            v = applied[j]
-            lim = limit_list[j]
-            tau[active[j]] = lim if v > lim else (-lim if v < -lim else v)
+        tau: tuple[float, ...]
+        if lai_layout:                  # joints 1, 3 active: skip the generic scatter
+            v, w = applied
+            tau = (lim1 if v > lim1 else (-lim1 if v < -lim1 else v), 0.0,
+                   lim3 if w > lim3 else (-lim3 if w < -lim3 else w))
+        else:
+            full_tau = list(zero_full)
+            for j in range(m):
+                v = applied[j]
+                lim = limit_list[j]
+                full_tau[active[j]] = lim if v > lim else (-lim if v < -lim else v)
+            tau = tuple(full_tau)
         if k % record_every == 0 or k == steps:
             rows.append([t, *state, *tau, *cmd])
         if len(controller.transitions) != n_transitions or k % status_every == 0:
@@ -217,7 +226,8 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
             for _ in range(substeps):
                 xs = rk4_step(sim_model, xs, full, dt)
             state = tuple(xs.tolist())
-        if not math.isfinite(sum(state)) or max(map(abs, state)) > _DIVERGED:
+        total = sum(state)
+        if not -_DIVERGED < total < _DIVERGED:     # also catches NaN and inf
             # Stop here: the record ends with the last finite state (summary: diverged_at).
             diverged_at = t + control_dt
             break

@@ -59,6 +59,15 @@ from .regions import (
 
 POLICIES = ("paper", "latched")
 
+
+def _distances(q1: float, q2: float, q3: float) -> tuple[float, float, float]:
+    """Distances of the absolute angles from the upright (Lai 2011 eq. (8)), scalars."""
+    out = []
+    for phi in (q1, q1 + q2, q1 + q2 + q3):
+        r = phi % TWO_PI
+        out.append(r if r < TWO_PI - r else TWO_PI - r)
+    return out[0], out[1], out[2]
+
 _PI = math.pi
 
 
@@ -173,7 +182,10 @@ class Lai2011Controller(Controller):
         self.linearization = (setup.a, setup.b)
         self._terms = chain3.make_lai_terms(setup.coefficients)
         self._k = tuple(float(v) for v in setup.gain.ravel())
-        self._limit1, self._limit3 = (float(v) for v in self.limits)
+        p = setup.regions
+        self._consts = (setup.e0, setup.eta1, setup.eta2, p.lambda1, p.lambda2, p.lambda3,
+                        p.lambda4, p.rho1, p.rho2, setup.policy == "paper", setup.safety_angle,
+                        setup.safety_energy, float(self.limits[0]), float(self.limits[1]))
         self.reset()
 
     def reset(self) -> None:
@@ -202,36 +214,34 @@ class Lai2011Controller(Controller):
         if total - total != 0.0:    # NaN or inf anywhere
             raise ControllerError(f"state must be finite (got t={t}, q={list(q)}, "
                                   f"dq={list(dq)})")
-        s = self.setup
+        (e0, eta1, eta2, lam1, lam2, lam3, lam4, rho1, rho2, paper, safety_angle,
+         safety_energy, limit1, limit3) = self._consts
         f3, a3, b3, energy = self._terms(q1, q2, q3, v1, v2, v3)
-        err = energy - s.e0
-        # eq. (8)/(10) distances: Python's % has the divisor's sign, as the paper's mod.
+        err = energy - e0
         x3 = q3 if -_PI < q3 <= _PI else _PI - (_PI - q3) % TWO_PI
+        # eq. (8), evaluated lazily (most steps fail on the first test); Python's % has the
+        # divisor's sign, as the paper's mod.
+        in_balance = False
         r = q1 % TWO_PI
-        d1 = r if r < TWO_PI - r else TWO_PI - r
-        r = (q1 + q2) % TWO_PI
-        d2 = r if r < TWO_PI - r else TWO_PI - r
-        r = (q1 + q2 + q3) % TWO_PI
-        d3 = r if r < TWO_PI - r else TWO_PI - r
-        p = s.regions
-        in_balance = (d1 <= p.lambda1 and d2 <= p.lambda2 and d3 <= p.lambda3
-                      and abs(err) <= p.lambda4)
-        in_pumping = -p.rho1 <= x3 <= p.rho1 and -p.rho2 <= v3 <= p.rho2
+        if (r if r < TWO_PI - r else TWO_PI - r) <= lam1 and -lam4 <= err <= lam4:
+            r = (q1 + q2) % TWO_PI
+            if (r if r < TWO_PI - r else TWO_PI - r) <= lam2:
+                r = (q1 + q2 + q3) % TWO_PI
+                in_balance = (r if r < TWO_PI - r else TWO_PI - r) <= lam3
+        in_pumping = -rho1 <= x3 <= rho1 and -rho2 <= v3 <= rho2          # eq. (10)
         mode = self.mode
-        if s.policy == "paper":
+        if paper:
             new = BALANCE if in_balance else (PUMPING if in_pumping else POSTURE)
         elif mode == BALANCE:
-            safe = (d1 <= s.safety_angle and d2 <= s.safety_angle and d3 <= s.safety_angle
-                    and abs(err) <= s.safety_energy)
+            safe = (-safety_energy <= err <= safety_energy
+                    and max(_distances(q1, q2, q3)) <= safety_angle)
             new = BALANCE if safe else (PUMPING if in_pumping else POSTURE)
         elif in_balance:
             new = BALANCE
         else:
             new = PUMPING if (mode == PUMPING or in_pumping) else POSTURE
         if new != mode:
-            self._record(t, mode, new, (d1, d2, d3), x3, v3, err)
-        limit1 = self._limit1
-        limit3 = self._limit3
+            self._record(t, mode, new, _distances(q1, q2, q3), x3, v3, err)
         if new == BALANCE:
             w1 = q1 if -_PI < q1 <= _PI else _PI - (_PI - q1) % TWO_PI
             w2 = q2 if -_PI < q2 <= _PI else _PI - (_PI - q2) % TWO_PI
@@ -242,11 +252,11 @@ class Lai2011Controller(Controller):
             if sat1:
                 tau1 = limit1 if tau1 > 0 else -limit1
         else:
-            tau1 = -s.eta2 * v1 * err if new == PUMPING else 0.0          # eq. (19) / (14)
+            tau1 = -eta2 * v1 * err if new == PUMPING else 0.0            # eq. (19) / (14)
             sat1 = tau1 > limit1 or tau1 < -limit1
             if sat1:
                 tau1 = limit1 if tau1 > 0 else -limit1
-            tau3 = (-x3 - f3 - a3 * tau1 - s.eta1 * v3) / b3                 # eq. (13)
+            tau3 = (-x3 - f3 - a3 * tau1 - eta1 * v3) / b3                   # eq. (13)
         sat3 = tau3 > limit3 or tau3 < -limit3
         if sat3:
             tau3 = limit3 if tau3 > 0 else -limit3
