@@ -6,8 +6,10 @@ import os
 import shutil
 import subprocess
 import sys
+import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -124,9 +126,55 @@ def test_urdf_matches_the_model() -> None:
     assert tip is not None and tip.get("xyz") == f"0 0 {params.links[-1].length}"
 
 
-def test_launch_file_compiles_and_uses_the_graph() -> None:
+class _Recorded:
+    """Stands in for a launch / launch_ros class: keeps its arguments."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+def _fake_launch_modules(monkeypatch: pytest.MonkeyPatch) -> None:
+    names = {
+        "launch": ["LaunchDescription"],
+        "launch.actions": ["DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler"],
+        "launch.conditions": ["IfCondition"],
+        "launch.event_handlers": ["OnProcessExit"],
+        "launch.events": ["Shutdown"],
+        "launch.substitutions": ["LaunchConfiguration", "PythonExpression"],
+        "launch_ros": [],
+        "launch_ros.actions": ["Node"],
+        "launch_ros.parameter_descriptions": ["ParameterValue"],
+    }
+    for module_name, classes in names.items():
+        module = types.ModuleType(module_name)
+        for cls in classes:
+            setattr(module, cls, type(cls, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, module_name, module)
+
+
+def test_launch_file_starts_the_graph_description(monkeypatch: pytest.MonkeyPatch) -> None:
+    """ROS 2 is not installed here: run the launch file against stand-ins of launch and
+    launch_ros and check what it asks them to start."""
+    _fake_launch_modules(monkeypatch)
     path = SRC / "arm_bringup" / "launch" / "swingup.launch.py"
-    source = path.read_text()
-    compile(source, str(path), "exec")
-    assert "from arm_bringup.graph import SWINGUP" in source
-    assert "generate_launch_description" in source
+    namespace: dict[str, Any] = {}
+    exec(compile(path.read_text(), str(path), "exec"), namespace)
+    description = namespace["generate_launch_description"]()
+    actions = description.args[0]
+    nodes = [a for a in actions if type(a).__name__ == "Node"]
+    started = [(n.kwargs["package"], n.kwargs["executable"], n.kwargs.get("name")) for n in nodes]
+    assert started[:4] == [(s.package, s.executable, s.name) for s in SWINGUP]
+    assert started[4][:2] == ("robot_state_publisher", "robot_state_publisher")
+    for node in nodes[:4]:
+        assert node.kwargs["parameters"][0] == str(params_file())
+    rsp = nodes[4].kwargs["parameters"][0]["robot_description"]
+    assert rsp == urdf_file().read_text()
+    recorder = nodes[0]
+    assert set(recorder.kwargs["parameters"][1]) == {"output", "hold_s"}
+    handlers = [a for a in actions if type(a).__name__ == "RegisterEventHandler"]
+    assert len(handlers) == 1
+    on_exit = handlers[0].args[0]
+    assert on_exit.kwargs["target_action"] is recorder
+    assert type(on_exit.kwargs["on_exit"][0].kwargs["event"]).__name__ == "Shutdown"
+    declared = {a.args[0] for a in actions if type(a).__name__ == "DeclareLaunchArgument"}
+    assert declared == {"bag", "hold_s", "rviz_description"}
