@@ -77,9 +77,9 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     bag_dir = out / "bag"
     if bag_dir.exists():
         raise ValueError(f"output bag {str(bag_dir)!r} already exists: choose a new --out")
-    (out / "logs").mkdir(parents=True, exist_ok=True)
-    params = params_file(graph_name)
     extra = _overrides(sets, graph)
+    params = params_file(graph_name)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
     recorder = next(spec for spec in graph if spec.ends_run)
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
     if hold_s is not None:
