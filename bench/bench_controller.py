@@ -39,9 +39,11 @@ def naive_law(model: ArmModel, gain: np.ndarray, q: np.ndarray, dq: np.ndarray) 
     return np.array([0.0, tau3])
 
 
-def bench_episode(model: ArmModel, seconds: float) -> tuple[float, float]:
+def bench_episode(model: ArmModel, seconds: float) -> tuple[float, float, float]:
     ctrl = make_controller("lai2011", model)
+    cpu = time.process_time()
     fast = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds))
+    cpu = time.process_time() - cpu
     rt_fast = seconds / fast.wall_time
     # Baseline: the same loop with arm_model's general integrator.
     ctrl.reset()
@@ -52,7 +54,7 @@ def bench_episode(model: ArmModel, seconds: float) -> tuple[float, float]:
         tau = ctrl.compute(k * 1e-3, x[:3], x[3:])
         x = rk4_step(model, x, np.array([tau[0], 0.0, tau[1]]), 1e-3)
     rt_general = steps * 1e-3 / (time.perf_counter() - start)
-    return rt_fast, rt_general
+    return rt_fast, rt_general, seconds / cpu
 
 
 def bench_compute(model: ArmModel, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -98,10 +100,12 @@ def main() -> None:
     model = ArmModel.from_preset("lai2011_table1")
     seconds = 5.0 if args.quick else 20.0
 
-    rt_fast, rt_general = bench_episode(model, seconds)
-    print(f"episode 1 kHz real-time factor: fast path {rt_fast:.1f}x real time, general "
-          f"arm_model path {rt_general:.1f}x; ratio {rt_fast / rt_general:.1f} "
-          f"(target >= 40x real time: {'met' if rt_fast >= 40 else 'NOT met'})")
+    rt_fast, rt_general, rt_cpu = bench_episode(model, seconds)
+    print(f"episode 1 kHz real-time factor: fast path {rt_fast:.1f}x real time (wall clock; "
+          f"{rt_cpu:.1f}x per CPU second of this process, i.e. without the other processes' "
+          f"load), general arm_model path {rt_general:.1f}x; ratio {rt_fast / rt_general:.1f} "
+          f"(target >= 40x real time: {'met' if rt_fast >= 40 else 'NOT met'} on the wall "
+          "clock)")
 
     fast, naive = bench_compute(model, 5000 if args.quick else 20000)
     p50, p99 = np.percentile(fast, [50, 99]) * 1e6

@@ -15,7 +15,8 @@ Simulation model (the same as the sim node's):
 Recording: ``/joint_states`` (the plant's true state, effort = the applied torque) and
 ``/effort_controller/commands`` (the controller's output when computed) every
 ``record_every`` control steps including t = 0 and t = duration (so a 100 s episode at 1 kHz
-holds 100 001 of each, about 17 MB), and ``/arm_controller/status`` at ``status_rate_hz`` and
+holds 100 001 of each, about 29 MB uncompressed; ``record_every`` thins it), and
+``/arm_controller/status`` at ``status_rate_hz`` and
 at every mode transition. The summary and the plots are computed from the bag
 (:mod:`arm_controller.bag_report`), so a bag recorded by the ROS graph gives the same report.
 """
