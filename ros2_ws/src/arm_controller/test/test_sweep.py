@@ -5,12 +5,13 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import pytest
+from arm_controller import base
 from arm_controller.base import (
     Controller,
     ControllerStatus,
@@ -32,7 +33,6 @@ STARTS = np.array([
 ])
 
 
-@register_controller("test_damper")
 class Damper(Controller):
     """A controller with no batch law: tau = -gain dq on the active joints."""
 
@@ -49,6 +49,14 @@ class Damper(Controller):
 @pytest.fixture(scope="module")
 def table1() -> ArmModel:
     return ArmModel.from_preset("lai2011_table1")
+
+
+@pytest.fixture
+def damper() -> Iterator[str]:
+    """Register the test controller for one test only (the registry is process-global)."""
+    register_controller("test_damper")(Damper)
+    yield "test_damper"
+    base._REGISTRY.pop("test_damper", None)
 
 
 @pytest.mark.parametrize("policy", ["paper", "latched"])
@@ -74,14 +82,15 @@ def test_batch_equals_single_episodes(table1: ArmModel, policy: str,
             batch.first_balance[i])
 
 
-def test_loop_fallback_for_controllers_without_batch_law(table1: ArmModel) -> None:
-    law = make_batch_law("test_damper", table1, 3)
+def test_loop_fallback_for_controllers_without_batch_law(table1: ArmModel,
+                                                         damper: str) -> None:
+    law = make_batch_law(damper, table1, 3)
     assert isinstance(law, LoopBatchLaw)
     x0 = STARTS[:3]
     result = simulate_batch(table1, law, x0, EpisodeConfig(duration=0.3))
     assert not result.vectorized
     for i in range(3):
-        single = simulate(table1, make_controller("test_damper", table1), x0[i],
+        single = simulate(table1, make_controller(damper, table1), x0[i],
                           EpisodeConfig(duration=0.3))
         np.testing.assert_allclose(result.final_state[i, 3:], single.dq[-1], atol=1e-10)
 
