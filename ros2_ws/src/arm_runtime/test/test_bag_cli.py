@@ -245,3 +245,58 @@ def test_run_execs_the_console_script(armctl: Any, dds_env: Any) -> None:
     )
     assert out.returncode == 2
     assert "armctl: error: no bag at '/nonexistent/x'" in out.stderr
+
+
+@pytest.mark.dds
+def test_play_with_clock_and_loop(tmp_path: Path, armctl: Any, dds_env: Any) -> None:
+    from arm_runtime.embedded import api
+
+    bag_dir = tmp_path / "bag"
+    String = get_message("std_msgs/msg/String")
+    start = 1_000_000_000_000
+    with BagWriter(bag_dir) as bag:
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+        for i in range(5):
+            bag.write("/chatter", start + i * 100_000_000, String(data=str(i)))  # 0.4 s of bag
+
+    context = api.Context()
+    api.init(args=[], context=context)
+    try:
+        node = api.Node("listener", context=context)
+        clocks: list[int] = []
+        chatter: list[str] = []
+        node.create_subscription(
+            get_message("rosgraph_msgs/msg/Clock"),
+            "/clock",
+            lambda m: clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+            api.qos_profile_sensor_data,  # /clock is best effort, as rosbag2 plays it
+        )
+        node.create_subscription(String, "/chatter", lambda m: chatter.append(m.data), 100)
+        play = subprocess.Popen(
+            armctl(
+                "bag",
+                "play",
+                str(bag_dir),
+                "--clock",
+                "50",
+                "--loop",
+                "--wait-for-subscribers",
+                "1",
+            ),
+            env=dds_env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )
+        try:
+            deadline = time.monotonic() + 20
+            while len(chatter) < 10 and time.monotonic() < deadline:
+                api.spin_once(node, timeout_sec=0.1)
+        finally:
+            play.send_signal(2)
+            assert play.wait(timeout=10) in (0, 130)
+    finally:
+        context.try_shutdown()
+    assert chatter[:10] == [str(i % 5) for i in range(10)]  # --loop starts over
+    assert len(clocks) >= 10
+    assert all(start <= c <= start + 500_000_000 for c in clocks)  # bag time, not wall time
