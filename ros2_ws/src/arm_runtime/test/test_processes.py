@@ -183,3 +183,20 @@ def _is_zombie(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
     except OSError:
         return True
+
+
+@pytest.mark.parametrize(
+    ("ros_args", "text"),
+    [
+        (["--bogus"], "unknown --ros-args argument '--bogus'"),
+        (["--params-file", "/nonexistent/params.yaml"], "cannot read params file"),
+        (["-p", "gain"], "expects 'name:=value'"),
+    ],
+)
+def test_node_with_bad_ros_args_exits_2(
+    spawn: Any, probe: Any, ros_args: list[str], text: str
+) -> None:
+    proc = spawn(probe("spin", *ros_args))
+    assert proc.wait(timeout=20) == 2
+    err = proc.stderr_text()
+    assert f"probe.py: error: {text}" in err and "Traceback" not in err

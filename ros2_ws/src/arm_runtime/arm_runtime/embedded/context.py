@@ -8,6 +8,7 @@ then shuts the context down and raises ``ExternalShutdownException`` (SIGTERM) o
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -18,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from arm_runtime.embedded import logs
 from arm_runtime.embedded.arguments import RosArgs, parse_ros_args
 from arm_runtime.embedded.dds import Participant, domain_id_from_env
-from arm_runtime.errors import NotInitializedException
+from arm_runtime.errors import NotInitializedException, ParamsFileError, RosArgsError
 
 if TYPE_CHECKING:
     from arm_runtime.embedded.node import Node
@@ -159,7 +160,15 @@ def init(
 ) -> None:
     """``rclpy.init``: parse the ``--ros-args`` of ``args`` (``sys.argv``), create participant."""
     ctx = context or _default_context
-    ctx.init(args, domain_id=domain_id)
+    try:
+        ctx.init(args, domain_id=domain_id)
+    except (RosArgsError, ParamsFileError) as exc:
+        if args is not None:
+            raise
+        # The command line of a node process: a usage error, reported like armctl's (exit 2).
+        prog = os.path.basename(sys.argv[0]) if sys.argv else "node"
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
     _all_contexts.add(ctx)
     _install_atexit()
     if signal_handler_options is None or bool(signal_handler_options):
