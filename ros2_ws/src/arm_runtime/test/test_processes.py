@@ -190,7 +190,7 @@ def _is_zombie(pid: int) -> bool:
     [
         (["--bogus"], "unknown --ros-args argument '--bogus'"),
         (["--params-file", "/nonexistent/params.yaml"], "cannot read params file"),
-        (["-p", "gain"], "expects 'name:=value'"),
+        (["-p", "gain"], "-p expects 'name:=value', got 'gain'"),
     ],
 )
 def test_node_with_bad_ros_args_exits_2(
