@@ -148,10 +148,26 @@ def test_record_play_record_equal_streams(
         (["bag", "info", "/nonexistent/bag"], "no bag at"),
     ],
 )
-def test_cli_bad_input_exits_2(args: list[str], text: str, armctl: Any, dds_env: Any) -> None:
-    out = subprocess.run(armctl(*args), env=dds_env, capture_output=True, text=True, timeout=30)
-    assert out.returncode == 2, (out.stdout, out.stderr)
-    assert text in out.stderr
+def test_cli_bad_input_exits_2(
+    args: list[str], text: str, dds_env: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from arm_runtime.cli import main
+
+    # In-process (the errors come before any exec or DDS traffic); one subprocess case below.
+    assert main(args) == 2
+    assert text in capsys.readouterr().err
+
+
+def test_cli_bad_input_exit_code_in_a_process(armctl: Any, dds_env: Any) -> None:
+    out = subprocess.run(
+        armctl("topic", "pub", "/x", "foo_msgs/msg/Nope", "{}"),
+        env=dds_env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert out.returncode == 2
+    assert "armctl: error: unknown message type 'foo_msgs/msg/Nope'" in out.stderr
 
 
 @pytest.mark.dds
