@@ -251,3 +251,32 @@ def test_subscription_callback_with_message_info(ctx: Any) -> None:
     (msg, info), *_ = got
     assert msg.data == "x"
     assert before <= info["source_timestamp"] <= info["received_timestamp"]
+
+
+@pytest.mark.parametrize(("reentrant", "overlap"), [(False, False), (True, True)])
+def test_multithreaded_executor_honours_callback_groups(
+    ctx: Any, reentrant: bool, overlap: bool
+) -> None:
+    node = api.Node("groups", context=ctx)
+    group = api.ReentrantCallbackGroup() if reentrant else api.MutuallyExclusiveCallbackGroup()
+    running: list[int] = []
+    peak = [0]
+    lock = threading.Lock()
+
+    def busy() -> None:
+        with lock:
+            running.append(1)
+            peak[0] = max(peak[0], len(running))
+        time.sleep(0.05)
+        with lock:
+            running.pop()
+
+    for _ in range(2):
+        node.create_timer(0.01, busy, callback_group=group)
+    executor = api.MultiThreadedExecutor(num_threads=4, context=ctx)
+    executor.add_node(node)
+    deadline = time.monotonic() + 0.6
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    executor.shutdown()
+    assert (peak[0] > 1) is overlap
