@@ -188,15 +188,15 @@ def _read_bag_with_rosbags(bag: Path) -> dict[str, list[tuple[int, Any]]]:
 
 
 def _headless_balance_time() -> float:
-    """The same controller and plant in one process (arm_controller.episode)."""
+    """The graph's controller and plant in one process (arm_controller.episode)."""
     from arm_controller.base import make_controller
     from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
     from arm_model import ArmModel
 
     model = ArmModel.from_source("lai2011_table1")
-    ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
+    ctrl = make_controller("torque_limited", model, None, [30.0, 40.0])
     result = simulate(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
-                      EpisodeConfig(duration=26.0, record_every=1000),
+                      EpisodeConfig(duration=6.0, record_every=1000),
                       PlantOptions(torque_limits=(30.0, 40.0)))
     return next(tr.time for tr in result.transitions if tr.to_mode == "balance")
 
@@ -218,6 +218,8 @@ def _episode_summary(out: Path) -> dict[str, Any]:
 def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: Path) -> None:
     out = tmp_path / "run"
     launch = _launch(env, out, plots=True)
+    # While the graph starts (the controller plans its swing-up first): the same run headless.
+    headless = _headless_balance_time()
     # A client in a separate process while the graph runs.
     call = subprocess.run(
         [*ARMCTL, "service", "call", "--timeout", "60", "/arm_analysis/controllability",
@@ -242,7 +244,8 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     assert set(episode["plant"]) == set(summary["plant"])
     assert summary["balanced"] is True and summary["final_in_balance_region"] is True
     # Lockstep makes the graph the headless episode, to the millisecond.
-    assert summary["time_to_balance"] == pytest.approx(_headless_balance_time(), abs=1.5e-3)
+    assert summary["time_to_balance"] == pytest.approx(headless, abs=1.5e-3)
+    assert summary["controller"] == "torque_limited" and summary["time_to_balance"] < 10.0
     assert summary["balance_held_s"] == pytest.approx(2.0, abs=1e-3)
     assert max(summary["peak_effort"]) <= 40.0 and summary["peak_effort"][0] == 30.0
     for png in ("energy_torques.png", "angles.png", "modes.png"):
@@ -269,7 +272,7 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     assert clock == [k * 10_000_000 for k in range(len(clock))]       # 100 Hz of sim time
     statuses = [m for _, m in bag["/arm_controller/status"]]
     assert 50 * end / 1e9 <= len(statuses) <= 50 * end / 1e9 + 10     # 50 Hz + transitions
-    assert statuses[-1].mode == "balance" and statuses[0].controller == "lai2011"
+    assert statuses[-1].mode == "balance" and statuses[0].controller == "torque_limited"
     assert all(m.compute_time > 0 for m in statuses)
 
     # armctl bag report reads the same bag to the same metrics.
@@ -285,7 +288,10 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
 
 
 def test_two_lockstep_runs_write_identical_bags(env: dict[str, str], tmp_path: Path) -> None:
-    sets = ("graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false")
+    # lai2011 starts in a second where torque_limited plans for ~20 s; determinism is the
+    # graph's (fixed-step sim, stamped states, sim-time recorder), whatever the law.
+    sets = ("graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false",
+            "swingup.controller=lai2011")
     files = []
     for run in ("a", "b"):
         proc = _launch(env, tmp_path / run, *sets)

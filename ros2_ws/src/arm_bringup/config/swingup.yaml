@@ -22,13 +22,15 @@ sim_node:
 swingup:
   ros__parameters:
     model: lai2011_table1
-    controller: lai2011
+    # torque_limited balances from the paper's x0 within 30 / 40 N m at t = 5.0 s, the fastest
+    # of the registered controllers (it plans its swing-up at start-up: ~15-30 s of CPU before
+    # the node subscribes; the sim waits for it). The alternative, --set swingup.controller=
+    # lai2011, uses the section below: the paper's printed eta1 = 0.058 does not balance
+    # within 100 s at 1 kHz (lai2011 reproduction report), eta1 = 0.58 latched does at 24.7 s.
+    controller: torque_limited
     torque_limits: [30.0, 40.0]
     status_rate_hz: 50.0
     compute_time_in_status: true
-    # The paper's printed eta1 = 0.058 pumps too slowly to balance within 100 s at 1 kHz
-    # (see the lai2011 reproduction report); eta1 = 0.58 with the latched policy balances
-    # from the paper's x0 in about 25 s, the fastest of the registered controllers.
     lai2011:
       policy: latched
       eta1: 0.58

@@ -65,13 +65,15 @@ def _declared(node: str) -> set[str]:
     if node == "sim_node":
         from arm_sim.sim_node import PARAMETERS
     elif node == "swingup":
-        from arm_controller.base import make_controller
+        # The node declares <controller>.<name> for the chosen controller; the file may hold
+        # sections for any registered one (the others are ignored, as in rclpy).
+        from arm_controller.base import _REGISTRY, controller_names
         from arm_controller.swingup_node import PARAMETERS as SWINGUP_PARAMETERS
-        from arm_model import ArmModel
 
-        model = ArmModel.from_source("lai2011_table1")
-        ctrl = make_controller("lai2011", model).parameters()
-        return set(SWINGUP_PARAMETERS) | {f"lai2011.{k}" for k in ctrl}
+        names = set(SWINGUP_PARAMETERS)
+        for controller in controller_names():
+            names |= {f"{controller}.{k}" for k in _REGISTRY[controller].defaults}
+        return names
     elif node == "graph_recorder":
         from arm_bringup.recorder_node import PARAMETERS
     else:
