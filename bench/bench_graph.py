@@ -14,6 +14,8 @@
 3. Baseline: the headless episode (arm_controller.episode.simulate, same controller, plant
    and limits, one process, no DDS) over the same sim time.
 
+Every section runs the lai2011 law (35 us a step), so the numbers are the graph's transport;
+the graph file's torque_limited law adds ~0.5 ms of compute per step in lockstep.
 Targets (issue 6): missed periods < 1 %, lockstep >= 5x real time (5000 steps/s at 1 kHz).
 Ratios are printed, never asserted: this machine's load decides them. Each section uses its
 own ROS_DOMAIN_ID and the runtime's shipped loopback Cyclone config.
@@ -123,7 +125,8 @@ def lockstep_pair(wall_s: float) -> dict[str, float]:
 
     env = _env(3)
     params = ["--ros-args", "--params-file", str(params_file())]
-    ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", *params], env)
+    ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", *params, "-p",
+                   "controller:=lai2011"], env)
     sim = _start([*ARMCTL, "run", "arm_sim", "sim_node", *params, "-p", "start_subscribers:=1"],
                  env)
     try:
@@ -140,7 +143,8 @@ def lockstep(sim_s: float) -> dict[str, float]:
         out = Path(tmp) / "run"
         proc = subprocess.run(
             [*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out), "--no-plots",
-             "--timeout", str(60 + 20 * sim_s), "--set", f"graph_recorder.max_sim_time={sim_s}"],
+             "--timeout", str(60 + 20 * sim_s), "--set", f"graph_recorder.max_sim_time={sim_s}",
+             "--set", "swingup.controller=lai2011"],
             env=env, capture_output=True, text=True, timeout=120 + 30 * sim_s)
         log = (out / "logs" / "sim_node.log").read_text() if out.exists() else proc.stdout
         return _stats(log)
