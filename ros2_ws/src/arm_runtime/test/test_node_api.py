@@ -280,3 +280,22 @@ def test_multithreaded_executor_honours_callback_groups(
         executor.spin_once(timeout_sec=0.05)
     executor.shutdown()
     assert (peak[0] > 1) is overlap
+
+
+def test_rate_sleeps_one_period(ctx: Any) -> None:
+    node = api.Node("rated", context=ctx)
+    rate = node.create_rate(50.0)
+    executor = api.SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        rate.sleep()
+        start = time.monotonic()
+        for _ in range(5):
+            rate.sleep()
+        assert 0.06 < time.monotonic() - start < 0.5  # 5 periods of 20 ms, loosely
+    finally:
+        node.destroy_rate(rate)
+        executor.shutdown()
+        spinner.join(timeout=5)

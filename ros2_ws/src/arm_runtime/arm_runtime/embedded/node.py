@@ -24,7 +24,7 @@ from arm_runtime.embedded.qos import (
 )
 from arm_runtime.embedded.services import Client, Service
 from arm_runtime.embedded.timebase import Clock, ROSClock
-from arm_runtime.embedded.timers import Timer
+from arm_runtime.embedded.timers import Rate, Timer
 from arm_runtime.embedded.topics import Publisher, Subscription
 from arm_runtime.errors import (
     InvalidParameterTypeException,
@@ -218,6 +218,17 @@ class Node:
         self._timers.append(timer)
         self._added()
         return timer
+
+    def create_rate(self, frequency: float, clock: Clock | None = None) -> Rate:
+        """``rclpy``'s Rate at ``frequency`` Hz (sleep() needs another thread spinning)."""
+        if frequency <= 0:
+            raise ValueError(f"frequency must be positive, got {frequency}")
+        timer = self.create_timer(1.0 / frequency, lambda: None, clock=clock)
+        return Rate(timer)
+
+    def destroy_rate(self, rate: Rate) -> bool:
+        rate.destroy()
+        return True
 
     def create_service(
         self,
@@ -504,4 +515,4 @@ class Node:
         self._clock._set_ros_time_override(sec * 1_000_000_000 + nsec)
 
 
-__all__ = ["Client", "Node", "Publisher", "Service", "Subscription", "Timer"]
+__all__ = ["Client", "Node", "Publisher", "Rate", "Service", "Subscription", "Timer"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -84,3 +85,25 @@ class Timer(Entity):
     def destroy(self) -> None:
         self._canceled = True
         self._node._forget(self)
+
+
+class Rate:
+    """``rclpy.timer.Rate``: ``sleep()`` blocks until the next period of a node timer.
+
+    As in rclpy the node must be spun by another thread (the timer wakes the sleeper).
+    """
+
+    def __init__(self, timer: Timer) -> None:
+        self._timer = timer
+        self._event = threading.Event()
+        timer.callback = self._event.set
+
+    def sleep(self) -> None:
+        if self._timer.is_canceled():
+            raise RuntimeError("the rate was destroyed")
+        self._event.wait()
+        self._event.clear()
+
+    def destroy(self) -> None:
+        self._timer.destroy()
+        self._event.set()  # release a sleeper
