@@ -29,6 +29,7 @@ from .lai2011 import Lai2011Controller
 from .sweep import SweepGrid, plot_success_map, run_sweep, sweep_summary
 
 X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
+NEAR_UPRIGHT = (0.08, -0.1, 0.12, 0.1, 0.0, -0.1)
 
 # Lai 2011 section 5, as printed.
 PAPER_A = np.array([
@@ -57,6 +58,7 @@ class Run:
     extra: tuple[tuple[str, float], ...] = ()
     role: str = "paper"          # "paper" (the reproduction) or "diagnostic"
     note: str = ""
+    x0: tuple[float, ...] = X0
 
     @property
     def label(self) -> str:
@@ -64,7 +66,8 @@ class Run:
         limits = ("unlimited" if self.limits is None
                   else f"saturated {self.limits[0]:g}/{self.limits[1]:g}")
         extra = "".join(f", {k} = {v:g}" for k, v in self.extra)
-        return f"{table}, {self.policy}, {limits}{extra}"
+        start = "" if self.x0 == X0 else f", x0 = {list(self.x0)}"
+        return f"{table}, {self.policy}, {limits}{extra}{start}"
 
 
 RUNS = (
@@ -80,6 +83,10 @@ RUNS = (
         note="Table 2 pumping at 1 kHz"),
     Run("t1_latched_eta1", "lai2011_table1", "latched", None, 60.0, (("eta1", 0.58),),
         role="diagnostic", note="sensitivity: eta1 ten times the printed value (NOT the paper's)"),
+    Run("t1_paper_near_upright", "lai2011_table1", "paper", None, 12.0, role="diagnostic",
+        note="LQR catch near the upright, printed switching", x0=NEAR_UPRIGHT),
+    Run("t1_latched_near_upright", "lai2011_table1", "latched", None, 12.0, role="diagnostic",
+        note="same start, hysteresis", x0=NEAR_UPRIGHT),
 )
 
 
@@ -189,7 +196,7 @@ def main(out_dir: Path) -> int:
         params = {"policy": run.policy, **dict(run.extra)}
         ctrl = make_controller("lai2011", model, params, run.limits)
         run_dir = runs_dir / run.key
-        summary = run_episode(model, ctrl, X0, EpisodeConfig(duration=run.duration), run_dir,
+        summary = run_episode(model, ctrl, run.x0, EpisodeConfig(duration=run.duration), run_dir,
                               PlantOptions(torque_limits=run.limits), plots=False)
         plot_bag(run_dir / "bag", figures, model, prefix=f"lai2011_{run.key}_",
                  title=run.label)
@@ -413,6 +420,17 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
       f"(balanced at the end: {_fmt(lat['balanced'])}; transitions: "
       + "; ".join(f"{tr['time']:.2f} s {tr['from'] or 'start'} -> {tr['to']}"
                   for tr in lat["transitions"]) + ").\n")
+    near_paper = summaries["t1_paper_near_upright"]
+    near_latched = summaries["t1_latched_near_upright"]
+    drop = next((tr for tr in near_paper["transitions"] if tr["from"] == "balance"), None)
+    w("The energy band of eq. (8) can also *drop* a catch that the LQR would complete: from "
+      f"x0 = {list(NEAR_UPRIGHT)} (inside Sigma2) the LQR transient changes E, and with the "
+      "printed switching "
+      + (f"Sigma2 is left at {drop['time']:.3f} s ({drop['condition']}), tau1 = 0 and the arm "
+         f"falls (balanced: {_fmt(near_paper['balanced'])})" if drop is not None
+         else f"the LQR stays in charge (balanced: {_fmt(near_paper['balanced'])})")
+      + f"; with hysteresis the same LQR settles (balanced: {_fmt(near_latched['balanced'])}, "
+      f"final max abs(x) = {near_latched['final_state_max_abs']:.2g}).\n")
     w(_SWEEP_MARK)
     w("## Torque-limited controller (issue 7)\n")
     w("The printed law does not meet the paper's torque claims (above). The `torque_limited` "
