@@ -32,9 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_model import ArmModel, rk4_step
+from arm_model import ArmModel, fast3, rk4_step
 
-from . import chain3
 from .bag_io import StatusRecord, write_bag
 from .base import Array, Controller, ControllerError, Transition
 
@@ -167,7 +166,7 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     lim1, lim3 = (limit_list[0], limit_list[-1])
 
     fast = n == 3
-    step3 = chain3.make_rk4(chain3.Coefficients3.from_model(sim_model)) if fast else None
+    step3 = fast3.make_rk4(fast3.Coefficients3.from_model(sim_model)) if fast else None
     dt = config.dt
     state: Sequence[float] = tuple(x.tolist())
     rows: list[list[float]] = []

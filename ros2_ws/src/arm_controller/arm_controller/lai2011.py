@@ -34,9 +34,8 @@ from typing import Any, ClassVar
 
 import control
 import numpy as np
-from arm_model import ArmModel
+from arm_model import ArmModel, fast3
 
-from . import chain3
 from .base import (
     Array,
     BatchLaw,
@@ -149,7 +148,7 @@ class _LaiSetup:
             raise ControllerError(f"Q, R: the LQR problem has no stabilizing solution ({exc})"
                                   ) from exc
         self.e0 = model.upright_energy
-        self.coefficients = chain3.Coefficients3.from_model(model)
+        self.coefficients = fast3.Coefficients3.from_model(model)
 
 
 @register_controller("lai2011")
@@ -180,7 +179,7 @@ class Lai2011Controller(Controller):
         self.setup = setup
         self.gain = setup.gain
         self.linearization = (setup.a, setup.b)
-        self._terms = chain3.make_lai_terms(setup.coefficients)
+        self._terms = fast3.make_lai_terms(setup.coefficients)
         self._k = tuple(float(v) for v in setup.gain.ravel())
         p = setup.regions
         self._consts = (setup.e0, setup.eta1, setup.eta2, p.lambda1, p.lambda2, p.lambda3,
@@ -315,7 +314,7 @@ class Lai2011Batch(BatchLaw):
     def __init__(self, setup: _LaiSetup, limits: Array) -> None:
         self.setup = setup
         self.limits = np.asarray(limits, dtype=float)
-        self._terms = chain3.make_lai_terms(setup.coefficients, np.cos, np.sin)
+        self._terms = fast3.make_lai_terms(setup.coefficients, np.cos, np.sin)
         self.reset(0)
 
     def reset(self, batch: int) -> None:

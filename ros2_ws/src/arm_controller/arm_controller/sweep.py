@@ -25,10 +25,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_model import ArmModel, rk4_step
+from arm_model import ArmModel, fast3, rk4_step
 from numpy.typing import NDArray
 
-from . import chain3
 from .base import Array, BatchLaw, LoopBatchLaw, make_batch_law
 from .episode import EpisodeConfig, EpisodeError, PlantOptions, plant_model, write_json
 from .regions import RegionParameters, in_balance_region, wrap
@@ -116,7 +115,7 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     noisy = bool(np.any(sigma > 0))
     delay = plant.delay_steps
     pending = [np.zeros((batch, m)) for _ in range(delay)]
-    step3 = (chain3.make_rk4(chain3.Coefficients3.from_model(sim_model), np.cos, np.sin)
+    step3 = (fast3.make_rk4(fast3.Coefficients3.from_model(sim_model), np.cos, np.sin)
              if n == 3 else None)
     law.reset(batch)
     peak = np.zeros((batch, m))

@@ -2,18 +2,25 @@
 
 A numpy call costs microseconds of overhead regardless of size, so the general ``rigid``
 module spends most of a single-state step in dispatch, and on a batch it builds (B, 3, 3)
-arrays. This module evaluates the same equations (``rigid``'s absolute-angle form:
-M = S^T H S, C = S^T c, G = S^T dP/dphi, then a cofactor solve) once, written for any
-arithmetic type: on Python floats with ``math`` for per-step loops (simulator node, headless
-episodes), and on numpy arrays of any shape for batches. Results agree with ``rigid`` to
-rounding (tested to 1e-12), not bit for bit.
+arrays. This module evaluates the same dynamics (``rigid``'s absolute-angle formulation, same
+coefficients ``model.coefficients``) without building matrices:
+
+    H(phi) ddphi + c(phi, dphi) + dP/dphi = S^-T tau,   ddq = S^-1 ddphi,
+
+with phi = S q the absolute link angles, H_jk = a_jk cos(phi_j - phi_k),
+c_j = sum_k a_jk sin(phi_j - phi_k) dphi_k^2, P = sum_j beta_j cos phi_j (Lai 2011 eq. (3)),
+and (S^-T tau)_j = tau_j - tau_{j+1}. H is inverted by cofactors (it is SPD).
+
+The formulas are written once for any arithmetic type: Python floats with ``math`` (per-step
+loops: simulator node, headless episodes, controllers) and numpy arrays with ``np.cos`` /
+``np.sin`` (batches). Results agree with ``rigid`` to rounding (tested), not bit for bit.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -21,87 +28,196 @@ from ._typing import Array
 from .errors import ParameterError
 from .model import ArmModel
 
+# Scalars or numpy arrays: the formulas below are written once for both.
+Num = Any
+
+
+class Coefficients3(NamedTuple):
+    a11: float
+    a22: float
+    a33: float
+    a12: float
+    a13: float
+    a23: float
+    b1: float
+    b2: float
+    b3: float
+    f1: float
+    f2: float
+    f3: float
+
+    @classmethod
+    def from_model(cls, model: ArmModel) -> Coefficients3:
+        if model.n != 3:
+            raise ParameterError(f"model.n must be 3 for the closed-form chain (got {model.n})")
+        c = model.coefficients
+        a, b, f = c.a, c.beta, c.friction
+        return cls(float(a[0, 0]), float(a[1, 1]), float(a[2, 2]), float(a[0, 1]),
+                   float(a[0, 2]), float(a[1, 2]), float(b[0]), float(b[1]), float(b[2]),
+                   float(f[0]), float(f[1]), float(f[2]))
+
+
+Trig = Callable[[Num], Num]
+
+
+def make_accelerations(co: Coefficients3, cos: Trig = math.cos,
+                       sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num]]:
+    """``acc(q1, q2, q3, v1, v2, v3, t1, t2, t3) -> ddq`` for full joint torques: Lai 2011
+    eq. (1) solved for ddq. Constants are bound as closure locals because this is the hot
+    path; pass ``np.cos, np.sin`` for arrays."""
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
+    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
+
+    def acc(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
+            cos: Trig = cos, sin: Trig = sin) -> tuple[Num, Num, Num]:
+        q23 = q2 + q3
+        h12 = a12 * cos(q2)
+        h13 = a13 * cos(q23)
+        h23 = a23 * cos(q3)
+        s12 = a12 * sin(q2)      # a12 sin(phi2 - phi1)
+        s13 = a13 * sin(q23)     # a13 sin(phi3 - phi1)
+        s23 = a23 * sin(q3)      # a23 sin(phi3 - phi2)
+        w2 = v1 + v2
+        w3 = w2 + v3
+        u2 = t2 - f2 * v2
+        u3 = t3 - f3 * v3
+        w1s = v1 * v1
+        w2s = w2 * w2
+        w3s = w3 * w3
+        p2 = q1 + q2
+        # r = S^-T (tau - friction dq) - c - dP/dphi
+        r1 = t1 - f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p2 + q3)
+        # Cofactors of the symmetric H = [[a11 h12 h13] [h12 a22 h23] [h13 h23 a33]].
+        c11 = a22a33 - h23 * h23
+        c12 = h13 * h23 - h12 * a33
+        c13 = h12 * h23 - h13 * a22
+        c22 = a11a33 - h13 * h13
+        c23 = h12 * h13 - a11 * h23
+        c33 = a11a22 - h12 * h12
+        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+        y1 = (c11 * r1 + c12 * r2 + c13 * r3) * inv
+        y2 = (c12 * r1 + c22 * r2 + c23 * r3) * inv
+        y3 = (c13 * r1 + c23 * r2 + c33 * r3) * inv
+        return y1, y2 - y1, y3 - y2
+
+    return acc
+
+
+def make_lai_terms(co: Coefficients3, cos: Trig = math.cos,
+                   sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num]]:
+    """``terms(q1, q2, q3, v1, v2, v3) -> (F3, A3, B3, E)`` for joint 2 passive.
+
+    F3(x), A3(x), B3(x) are Lai 2011 eq. (6) (third rows of M^-1(-C-G) and of M^-1[:, (1, 3)]),
+    E is eq. (2). Row 3 of M^-1 = S^-1 H^-1 S^-T is (row 3 - row 2 of H^-1) S^-T, so with the
+    cofactors c_jk of H: A3 = (c13 - c12) / det and B3 = (c33 - 2 c23 + c22) / det, which is
+    v^T H^-1 v > 0 for v = (0, -1, 1) (the paper's B3 > 0 argument below eq. (12)).
+    """
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
+    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
+
+    def terms(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, cos: Trig = cos,
+              sin: Trig = sin) -> tuple[Num, Num, Num, Num]:
+        q23 = q2 + q3
+        p2 = q1 + q2
+        p3 = p2 + q3
+        h12 = a12 * cos(q2)
+        h13 = a13 * cos(q23)
+        h23 = a23 * cos(q3)
+        s12 = a12 * sin(q2)
+        s13 = a13 * sin(q23)
+        s23 = a23 * sin(q3)
+        w2 = v1 + v2
+        w3 = w2 + v3
+        w1s = v1 * v1
+        w2s = w2 * w2
+        w3s = w3 * w3
+        u2 = -f2 * v2
+        u3 = -f3 * v3
+        r1 = -f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p3)
+        c11 = a22a33 - h23 * h23
+        c12 = h13 * h23 - h12 * a33
+        c13 = h12 * h23 - h13 * a22
+        c22 = a11a33 - h13 * h13
+        c23 = h12 * h13 - a11 * h23
+        c33 = a11a22 - h12 * h12
+        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+        f3_ = ((c13 - c12) * r1 + (c23 - c22) * r2 + (c33 - c23) * r3) * inv
+        a3_ = (c13 - c12) * inv
+        b3_ = (c33 - 2.0 * c23 + c22) * inv
+        energy = (0.5 * (a11 * w1s + a22 * w2s + a33 * w3s)
+                  + (h12 * w2 + h13 * w3) * v1 + h23 * w2 * w3
+                  + b1 * cos(q1) + b2 * cos(p2) + b3 * cos(p3))
+        return f3_, a3_, b3_, energy
+
+    return terms
+
+
+def make_rk4(co: Coefficients3, cos: Trig = math.cos,
+             sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num, Num, Num]]:
+    """``step(q1, q2, q3, v1, v2, v3, t1, t2, t3, dt) -> x_next``: one classical RK4 step with
+    the torque held over the step (ZOH), as ``arm_model.rk4_step``. Floats by default; pass
+    ``np.cos, np.sin`` for (B,) arrays (identical arithmetic, so both agree to rounding)."""
+    acc = make_accelerations(co, cos, sin)
+
+    def step(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
+             dt: float) -> tuple[Num, Num, Num, Num, Num, Num]:
+        h = 0.5 * dt
+        k1a, k1b, k1c = acc(q1, q2, q3, v1, v2, v3, t1, t2, t3)
+        m1 = v1 + h * k1a
+        m2 = v2 + h * k1b
+        m3 = v3 + h * k1c
+        k2a, k2b, k2c = acc(q1 + h * v1, q2 + h * v2, q3 + h * v3, m1, m2, m3, t1, t2, t3)
+        n1 = v1 + h * k2a
+        n2 = v2 + h * k2b
+        n3 = v3 + h * k2c
+        k3a, k3b, k3c = acc(q1 + h * m1, q2 + h * m2, q3 + h * m3, n1, n2, n3, t1, t2, t3)
+        o1 = v1 + dt * k3a
+        o2 = v2 + dt * k3b
+        o3 = v3 + dt * k3c
+        k4a, k4b, k4c = acc(q1 + dt * n1, q2 + dt * n2, q3 + dt * n3, o1, o2, o3, t1, t2, t3)
+        s = dt / 6.0
+        return (q1 + s * (v1 + 2.0 * (m1 + n1) + o1), q2 + s * (v2 + 2.0 * (m2 + n2) + o2),
+                q3 + s * (v3 + 2.0 * (m3 + n3) + o3), v1 + s * (k1a + 2.0 * (k2a + k3a) + k4a),
+                v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
+
+    return step
+
+
+def rk4_step_batch(co: Coefficients3, x: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
+    """RK4 step with ZOH for a batch: x (B, 6), tau (B, 3) full torques -> (B, 6)."""
+    step = make_rk4(co, np.cos, np.sin)
+    return np.stack(step(*x.T, *tau.T, dt), axis=-1)
+
+
 State = tuple[float, float, float, float, float, float]
-T = TypeVar("T", float, Any)
 
 
 class Chain3:
-    """Forward dynamics and RK4 of a 3-link chain, on Python floats."""
+    """Forward dynamics and RK4 of one 3-link model, on floats and on arrays."""
 
     def __init__(self, model: ArmModel) -> None:
-        if model.n != 3:
-            raise ParameterError(f"fast3 is for 3-link chains (model has {model.n} links)")
-        a = model.coefficients.a
-        self.a11, self.a22, self.a33 = float(a[0, 0]), float(a[1, 1]), float(a[2, 2])
-        self.a12, self.a13, self.a23 = float(a[0, 1]), float(a[0, 2]), float(a[1, 2])
-        self.b1, self.b2, self.b3 = (float(v) for v in model.coefficients.beta)
-        self.f1, self.f2, self.f3 = (float(v) for v in model.coefficients.friction)
+        self.coefficients = Coefficients3.from_model(model)
+        self._acc = make_accelerations(self.coefficients)
+        self._acc_array = make_accelerations(self.coefficients, np.cos, np.sin)
+        self._step = make_rk4(self.coefficients)
 
     def accelerations(self, q1: float, q2: float, q3: float, d1: float, d2: float, d3: float,
                       t1: float, t2: float, t3: float) -> tuple[float, float, float]:
         """ddq = M^-1 (tau - C - G - friction dq) (Lai 2011 eq. (1)) on floats."""
-        return self._kernel(math.cos, math.sin, q1, q2, q3, d1, d2, d3, t1, t2, t3)
+        result: tuple[float, float, float] = self._acc(q1, q2, q3, d1, d2, d3, t1, t2, t3)
+        return result
 
     def accelerations_array(self, q: Array, dq: Array, tau: Array) -> Array:
         """The same on arrays of shape (..., 3) (batched; complex input works too)."""
-        a = self._kernel(np.cos, np.sin, q[..., 0], q[..., 1], q[..., 2], dq[..., 0],
-                         dq[..., 1], dq[..., 2], tau[..., 0], tau[..., 1], tau[..., 2])
-        return np.stack(a, axis=-1)
-
-    def _kernel(self, cos: Callable[[T], T], sin: Callable[[T], T], q1: T, q2: T, q3: T,
-                d1: T, d2: T, d3: T, t1: T, t2: T, t3: T) -> tuple[T, T, T]:
-        p1 = q1
-        p2 = p1 + q2
-        p3 = p2 + q3
-        w1 = d1 * d1
-        w2 = (d1 + d2) * (d1 + d2)
-        w3 = (d1 + d2 + d3) * (d1 + d2 + d3)
-        c12, s12 = cos(p1 - p2), sin(p1 - p2)
-        c13, s13 = cos(p1 - p3), sin(p1 - p3)
-        c23, s23 = cos(p2 - p3), sin(p2 - p3)
-        h12, h13, h23 = self.a12 * c12, self.a13 * c13, self.a23 * c23
-        # absolute-angle Coriolis and gravity, then S^T (sums from the tip)
-        v1 = self.a12 * s12 * w2 + self.a13 * s13 * w3 - self.b1 * sin(p1)
-        v2 = -self.a12 * s12 * w1 + self.a23 * s23 * w3 - self.b2 * sin(p2)
-        v3 = -self.a13 * s13 * w1 - self.a23 * s23 * w2 - self.b3 * sin(p3)
-        r3 = t3 - v3 - self.f3 * d3
-        r2 = t2 - (v2 + v3) - self.f2 * d2
-        r1 = t1 - (v1 + v2 + v3) - self.f1 * d1
-        m33 = self.a33
-        m23 = h23 + m33
-        m22 = self.a22 + 2.0 * h23 + m33
-        m13 = h13 + m23
-        m12 = h12 + h13 + m22
-        m11 = self.a11 + m22 + 2.0 * (h12 + h13)
-        # cofactors of the symmetric matrix
-        k11 = m22 * m33 - m23 * m23
-        k12 = m13 * m23 - m12 * m33
-        k13 = m12 * m23 - m13 * m22
-        k22 = m11 * m33 - m13 * m13
-        k23 = m12 * m13 - m11 * m23
-        k33 = m11 * m22 - m12 * m12
-        inv_det = 1.0 / (m11 * k11 + m12 * k12 + m13 * k13)
-        return ((k11 * r1 + k12 * r2 + k13 * r3) * inv_det,
-                (k12 * r1 + k22 * r2 + k23 * r3) * inv_det,
-                (k13 * r1 + k23 * r2 + k33 * r3) * inv_det)
+        return np.stack(self._acc_array(q[..., 0], q[..., 1], q[..., 2], dq[..., 0],
+                                        dq[..., 1], dq[..., 2], tau[..., 0], tau[..., 1],
+                                        tau[..., 2]), axis=-1)
 
     def rk4_step(self, x: State, tau: tuple[float, float, float], dt: float) -> State:
         """One RK4 step with tau held over the step (ZOH); x = (q1, q2, q3, dq1, dq2, dq3)."""
-        t1, t2, t3 = tau
-        acc = self.accelerations
-        q1, q2, q3, d1, d2, d3 = x
-        h = 0.5 * dt
-        a1 = acc(q1, q2, q3, d1, d2, d3, t1, t2, t3)
-        e1, e2, e3 = d1 + h * a1[0], d2 + h * a1[1], d3 + h * a1[2]
-        a2 = acc(q1 + h * d1, q2 + h * d2, q3 + h * d3, e1, e2, e3, t1, t2, t3)
-        f1, f2, f3 = d1 + h * a2[0], d2 + h * a2[1], d3 + h * a2[2]
-        a3 = acc(q1 + h * e1, q2 + h * e2, q3 + h * e3, f1, f2, f3, t1, t2, t3)
-        g1, g2, g3 = d1 + dt * a3[0], d2 + dt * a3[1], d3 + dt * a3[2]
-        a4 = acc(q1 + dt * f1, q2 + dt * f2, q3 + dt * f3, g1, g2, g3, t1, t2, t3)
-        s = dt / 6.0
-        return (q1 + s * (d1 + 2.0 * e1 + 2.0 * f1 + g1),
-                q2 + s * (d2 + 2.0 * e2 + 2.0 * f2 + g2),
-                q3 + s * (d3 + 2.0 * e3 + 2.0 * f3 + g3),
-                d1 + s * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
-                d2 + s * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
-                d3 + s * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]))
+        result: State = self._step(*x, *tau, dt)
+        return result
