@@ -37,7 +37,7 @@ def test_image_builds_the_workspace_and_runs_the_launch_file() -> None:
 
 
 def test_no_multicast_anywhere_in_docker_and_the_graph_packages() -> None:
-    paths = [*DOCKER.rglob("*"), ROOT / "docs" / "node-graph.md",
+    paths = [*DOCKER.rglob("*"), ROOT / "README.md",
              *(ROOT / "ros2_ws" / "src" / "arm_bringup").rglob("*"),
              *(ROOT / "ros2_ws" / "src" / "arm_sim").rglob("*")]
     for path in paths:

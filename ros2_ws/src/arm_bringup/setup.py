@@ -25,9 +25,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": ["graph_recorder = arm_bringup.recorder_node:main"],
-        "armctl.verbs": [
-            "launch = arm_bringup.launcher:register_launch",
-            "bag = arm_bringup.cli:register_bag_report",
-        ],
+        "armctl.verbs": ["launch = arm_bringup.launcher:register_launch"],
+        "armctl.bag_verbs": ["report = arm_bringup.cli:add_report"],
     },
 )

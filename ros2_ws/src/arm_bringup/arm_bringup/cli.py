@@ -1,7 +1,7 @@
 """``armctl bag report DIR``: metrics and plots of any bag of the arm graph.
 
-``armctl bag`` belongs to arm_runtime (record, play, info); this package's ``bag`` entry
-point adds the ``report`` sub-verb to it (see :func:`register_bag_report`).
+``armctl bag`` belongs to arm_runtime (record, play, info, recover); this package adds the
+``report`` sub-verb through the runtime's ``armctl.bag_verbs`` entry-point group.
 """
 
 from __future__ import annotations
@@ -39,14 +39,8 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _subparsers(parser: argparse.ArgumentParser) -> Any:
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return None
-
-
-def _add_report(verbs: Any) -> None:
+def add_report(verbs: Any) -> None:
+    """Add ``report`` to the sub-parsers of ``armctl bag`` (an ``armctl.bag_verbs`` entry)."""
     p = verbs.add_parser("report", help="metrics and plots (energy, angles, torques, mode "
                          "timeline) of a bag of the arm graph")
     p.add_argument("bag", help="bag directory")
@@ -55,34 +49,3 @@ def _add_report(verbs: Any) -> None:
                    help="plant limits, for the saturated fraction")
     p.add_argument("--out", default=None, help="output directory (default BAG_report/)")
     p.set_defaults(func=_report)
-
-
-def register_bag_report(sub: Any) -> None:
-    """Add ``report`` to arm_runtime's ``bag`` verb, whichever is registered first.
-
-    This entry point is also named ``bag`` (armctl loads only the entry points named like the
-    requested verb). If the runtime's ``bag`` is already there, ``report`` joins its
-    sub-verbs; otherwise the runtime's parser is caught when it is created and ``report`` is
-    added as soon as it makes its sub-verbs.
-    """
-    existing = sub.choices.get("bag")
-    if existing is not None and _subparsers(existing) is not None:
-        _add_report(_subparsers(existing))
-        return
-    original = sub.add_parser
-
-    def add_parser(name: str, **kwargs: Any) -> argparse.ArgumentParser:
-        parser: argparse.ArgumentParser = original(name, **kwargs)
-        if name == "bag":
-            setattr(sub, "add_parser", original)  # noqa: B010 - one-shot hook
-            make = parser.add_subparsers
-
-            def add_subparsers(**kw: Any) -> Any:
-                action = make(**kw)
-                _add_report(action)
-                return action
-
-            setattr(parser, "add_subparsers", add_subparsers)  # noqa: B010
-        return parser
-
-    setattr(sub, "add_parser", add_parser)  # noqa: B010
