@@ -140,12 +140,7 @@ class SimNode(rclpy.Node):
             self._publish()
 
     def _subscribers(self) -> int:
-        try:
-            return int(self.joint_pub.get_subscription_count())
-        except IndexError:
-            # cyclonedds-python races when a match arrives between its two C calls; ask again
-            # on the next tick (reported to the runtime).
-            return 0
+        return int(self.joint_pub.get_subscription_count())
 
     def statistics(self) -> str:
         wall = time.monotonic() - self._wall_start
