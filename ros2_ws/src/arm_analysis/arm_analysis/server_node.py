@@ -16,6 +16,7 @@ from collections import OrderedDict
 from typing import Any
 
 from arm_runtime import rclpy_api as rclpy
+from arm_runtime.node_main import run_node
 
 from arm_analysis.report import answer_query, error_response_fields
 
@@ -80,16 +81,7 @@ class ControllabilityServer(rclpy.Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = ControllabilityServer()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ControllabilityServer, args, "controllability_server")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from typing import Any
 
 from arm_runtime import rclpy_api as rclpy
 from arm_runtime.bag import BagWriter
+from arm_runtime.node_main import run_node
 
 from arm_bringup.recorder_core import STATUS, TOPICS, Item, Orderer, StopRule, status_mode
 
@@ -102,24 +103,15 @@ class RecorderNode(rclpy.Node):
                                f"(received {self.orderer.counts})")
 
 
+def _spin_until_done(node: RecorderNode) -> None:
+    while rclpy.ok() and not node.done:
+        rclpy.spin_once(node, timeout_sec=0.1)
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = RecorderNode()
-    except (ValueError, FileExistsError, FileNotFoundError) as exc:
-        rclpy.get_logger("graph_recorder").error(str(exc))
-        rclpy.try_shutdown()
-        return 2
-    try:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
-        pass
-    finally:
-        node.finish("shut down")
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(RecorderNode, args, "graph_recorder", spin=_spin_until_done,
+                    on_exit=lambda node: node.finish("shut down"),
+                    usage_errors=(ValueError, FileExistsError, FileNotFoundError))
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ import numpy as np
 from arm_model import ArmModel
 from arm_runtime import rclpy_api as rclpy
 from arm_runtime.interfaces import typestore
+from arm_runtime.node_main import run_node
 
 from arm_controller.base import Controller, make_controller
 
@@ -214,21 +215,8 @@ class SwingupNode(rclpy.Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SwingupNode()
-    except (ValueError, FileNotFoundError) as exc:  # unknown controller, bad parameter
-        rclpy.get_logger("swingup").error(str(exc))
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # unknown controller or a bad parameter: exit code 2
+    return run_node(SwingupNode, args, "swingup")
 
 
 if __name__ == "__main__":

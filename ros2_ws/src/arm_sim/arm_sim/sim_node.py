@@ -23,6 +23,7 @@ from typing import Any
 
 from arm_model import ArmModel
 from arm_runtime import rclpy_api as rclpy
+from arm_runtime.node_main import run_node
 
 from arm_sim.plant import (
     CommandError,
@@ -264,24 +265,14 @@ class SimNode(rclpy.Node):
         return response
 
 
+def _log_statistics(node: SimNode) -> None:
+    if node.started:
+        node.get_logger().info(node.statistics())
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except (ValueError, FileNotFoundError) as exc:  # SimError, arm_model errors: bad params
-        rclpy.get_logger("sim_node").error(str(exc))
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.ExternalShutdownException):
-        pass
-    finally:
-        if node.started:
-            node.get_logger().info(node.statistics())
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # SimError and arm_model errors (bad parameters): exit code 2
+    return run_node(SimNode, args, "sim_node", on_exit=_log_statistics)
 
 
 if __name__ == "__main__":
