@@ -435,5 +435,8 @@ def _report(a: np.ndarray, b: np.ndarray, k: np.ndarray, closed: np.ndarray,
     w("## Torque-limited controller (issue 7)\n")
     w("The printed law does not meet the paper's torque claims (above). The `torque_limited` "
       "controller of issue 7, designed for the 30 / 40 N m limits, and its measurements are "
-      "documented in [torque-limited.md](torque-limited.md).\n")
+      "documented in [torque-limited.md](torque-limited.md); its section 4 holds the "
+      "comparison measured in one run (`armctl reproduce torque_limited`): the printed law "
+      "unlimited and saturated at 30 / 40 N m against `torque_limited` -- time to balance, "
+      "peak torques, integral of tau^2 and success rate over 400 initial states.\n")
     return "\n".join(out) + "\n"
