@@ -21,6 +21,13 @@ from .report import ControllabilityReport, answer_query, dumps
 from .stlc import DEFAULT_DEPTH
 
 
+def _numbers(text: str) -> list[float]:
+    """One --q word: a number or comma-separated numbers."""
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--q takes numbers (rad), got {text!r}") from None
+
 def _common(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--preset", default="chen2007_table1",
@@ -30,8 +37,9 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="passive joints, 1-based (default: the model's own)")
     parser.add_argument("--gravity", action=argparse.BooleanOptionalAction, default=None,
                         help="gravity on/off (default: the model's own)")
-    parser.add_argument("--q", type=float, nargs="+", metavar="RAD",
-                        help="N joint angles (rad), or N angles and N velocities")
+    parser.add_argument("--q", type=_numbers, nargs="+", metavar="RAD",
+                        help="N joint angles (rad), or N angles and N velocities; "
+                        "space- or comma-separated (like episode's --x0)")
     parser.add_argument("--degrees", action="store_true", help="--q angles are in degrees")
     parser.add_argument("--rtol", type=float, default=1e-10,
                         help="relative singular-value threshold of rank decisions")
@@ -43,7 +51,7 @@ def _query(args: argparse.Namespace, tests: list[str], **extra: Any) -> Controll
     source = str(args.model_path) if args.model_path is not None else args.preset
     q = None
     if args.q is not None:
-        q = list(args.q)
+        q = [value for group in args.q for value in group]
         if args.degrees:
             q = list(np.deg2rad(q))
     return answer_query(source, args.passive, args.gravity, q, tests, rtol=args.rtol, **extra)
