@@ -71,6 +71,16 @@ class PlantOptions:
             raise EpisodeError(f"torque limits must be {m} positive values, one per active "
                                f"joint (got {list(self.torque_limits)})")
 
+    def limit_array(self, m: int) -> Array:
+        """Plant saturation per active joint (inf where there is none)."""
+        if self.torque_limits is None:
+            return np.full(m, np.inf)
+        return np.asarray(self.torque_limits, dtype=float)
+
+    def noise_sigma(self, n: int) -> Array:
+        """Measurement noise sigma per state coordinate [q1..qN, dq1..dqN]."""
+        return np.repeat([self.noise_position, self.noise_velocity], n)
+
 
 def plant_model(model: ArmModel, options: PlantOptions) -> ArmModel:
     """The simulated plant: the nominal parameters scaled and with single settings applied."""
@@ -105,6 +115,12 @@ class EpisodeConfig:
         if not (math.isfinite(self.status_rate_hz) and self.status_rate_hz > 0):
             raise EpisodeError(f"status_rate_hz must be > 0 (got {self.status_rate_hz})")
         return round(ratio)
+
+    def timing(self) -> tuple[int, float, int]:
+        """(plant substeps per control step, control period in s, number of control steps)."""
+        substeps = self.control_substeps()
+        control_dt = self.dt * substeps
+        return substeps, control_dt, round(self.duration / control_dt)
 
 
 @dataclass
@@ -144,18 +160,14 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
     active = [int(i) for i in model.active_index]
     m = len(active)
     plant.validate(m)
-    substeps = config.control_substeps()
+    substeps, control_dt, steps = config.timing()
     x = check_state(x0, n)
     sim_model = plant_model(model, plant)
-    control_dt = config.dt * substeps
-    steps = round(config.duration / control_dt)
-    limits = (np.full(m, np.inf) if plant.torque_limits is None
-              else np.asarray(plant.torque_limits, dtype=float))
+    limits = plant.limit_array(m)
     rng = np.random.default_rng(plant.seed)
     noisy = plant.noise_position > 0 or plant.noise_velocity > 0
-    noise = (rng.normal(size=(steps + 1, 2 * n))
-             * np.repeat([plant.noise_position, plant.noise_velocity], n)).tolist() if noisy \
-        else None
+    noise = ((rng.normal(size=(steps + 1, 2 * n)) * plant.noise_sigma(n)).tolist() if noisy
+             else None)
     status_every = max(1, round(1.0 / (config.status_rate_hz * control_dt)))
     record_every = config.record_every
     delay = plant.delay_steps

@@ -100,18 +100,15 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     active = np.asarray(model.active_index)
     m = active.size
     plant.validate(m)
-    substeps = config.control_substeps()
+    substeps, control_dt, steps = config.timing()
     x = np.array(x0, dtype=float, copy=True)
     if x.ndim != 2 or x.shape[1] != 2 * n or not np.all(np.isfinite(x)):
         raise EpisodeError(f"x0 must be a finite (B, {2 * n}) array (got shape {x.shape})")
     batch = x.shape[0]
     sim_model = plant_model(model, plant)
-    control_dt = config.dt * substeps
-    steps = round(config.duration / control_dt)
-    limits = (np.full(m, np.inf) if plant.torque_limits is None
-              else np.asarray(plant.torque_limits, dtype=float))
+    limits = plant.limit_array(m)
     rng = np.random.default_rng(plant.seed)
-    sigma = np.repeat([plant.noise_position, plant.noise_velocity], n)
+    sigma = plant.noise_sigma(n)
     noisy = bool(np.any(sigma > 0))
     delay = plant.delay_steps
     pending = [np.zeros((batch, m)) for _ in range(delay)]
@@ -182,7 +179,7 @@ def run_sweep(model: ArmModel, controller: str, params: Mapping[str, Any],
 
     if chunk < 1:
         raise EpisodeError(f"chunk must be >= 1 (got {chunk})")
-    steps = round(config.duration / (config.dt * config.control_substeps()))
+    _, _, steps = config.timing()
     parts: list[BatchResult] = []
     starts = list(range(0, x0.shape[0], chunk))
     with tqdm(total=steps * len(starts), unit="step", disable=not progress,
@@ -282,7 +279,7 @@ def run_sweep_cli(model: ArmModel, controller: str, params: Mapping[str, Any],
         "plant": {**asdict(plant), "settings": dict(plant.settings)},
         "grid": {"axes": list(grid.axes), "points": list(grid.points)},
         "duration": config.duration, "dt": config.dt,
-        "control_dt": config.dt * config.control_substeps(),
+        "control_dt": config.timing()[1],
     })
     write_csv(out_dir / "sweep.csv", grid, result)
     plot_success_map(out_dir / "success_map.png", grid, result,
