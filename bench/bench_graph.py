@@ -34,9 +34,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from arm_runtime.embedded.dds import loopback_config_path
+from arm_tools.embedded.dds import loopback_config_path
 
-ARMCTL = [sys.executable, "-m", "arm_runtime.cli"]
+ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
 STATS = re.compile(r"(\d+) steps \(([\d.]+) s sim time\) in ([\d.]+) s wall: (\d+) steps/s.*"
                    r"late periods (\d+), skipped periods (\d+).*"
                    r"latency p50 ([\d.na]+) us p99 ([\d.na]+) us")
@@ -84,7 +84,7 @@ def realtime(seconds: float) -> dict[str, float]:
                    "torque_limits:=[30.0, 40.0]"], env)
     probe_code = (
         "import sys, time\n"
-        "from arm_runtime import rclpy_api as rclpy\n"
+        "from arm_tools import rclpy_api as rclpy\n"
         "rclpy.init()\n"
         "node = rclpy.Node('bench_probe')\n"
         "stamps = []\n"

@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from arm_runtime.embedded.dds import ensure_dds_config
+from arm_tools.embedded.dds import ensure_dds_config
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float64, int32, int64, sequence, uint32, uint64
 
@@ -225,7 +225,7 @@ def raw_client(calls: int) -> None:
 
 
 def rt_pub(rate: float, seconds: float) -> None:
-    from arm_runtime import rclpy_api as rclpy
+    from arm_tools import rclpy_api as rclpy
 
     rclpy.init(args=[])
     node = rclpy.Node("bench_pub")
@@ -247,7 +247,7 @@ def rt_pub(rate: float, seconds: float) -> None:
 
 
 def rt_sub(seconds: float) -> None:
-    from arm_runtime import rclpy_api as rclpy
+    from arm_tools import rclpy_api as rclpy
 
     rclpy.init(args=[])
     node = rclpy.Node("bench_sub")
@@ -278,7 +278,7 @@ def rt_sub(seconds: float) -> None:
 
 
 def rt_server() -> None:
-    from arm_runtime import rclpy_api as rclpy
+    from arm_tools import rclpy_api as rclpy
 
     rclpy.init(args=[])
     node = rclpy.Node("bench_server")
@@ -302,7 +302,7 @@ def rt_server() -> None:
 
 
 def rt_client(calls: int) -> None:
-    from arm_runtime import rclpy_api as rclpy
+    from arm_tools import rclpy_api as rclpy
 
     rclpy.init(args=[])
     node = rclpy.Node("bench_client")

@@ -43,8 +43,8 @@ RUN source /opt/ros/jazzy/setup.bash \
 # a ROS system on other hosts, mount your own Cyclone file (your NIC, one <Peer> per host) and
 # point CYCLONEDDS_URI at it (docs/node-graph.md, "Across machines").
 ENV RMW_IMPLEMENTATION=rmw_cyclonedds_cpp \
-    CYCLONEDDS_URI=file:///ws/src/arm_runtime/arm_runtime/config/cyclonedds-loopback.xml \
+    CYCLONEDDS_URI=file:///ws/src/arm_tools/arm_tools/config/cyclonedds-loopback.xml \
     ROS_DOMAIN_ID=42
 
 VOLUME ["/out"]
-CMD ["bash", "-c", "source /ws/install/setup.bash && ros2 launch arm_bringup swingup.launch.py bag:=/out/bag && ros2 run arm_runtime armctl bag report /out/bag --out /out"]
+CMD ["bash", "-c", "source /ws/install/setup.bash && ros2 launch arm_bringup swingup.launch.py bag:=/out/bag && ros2 run arm_tools armctl bag report /out/bag --out /out"]

@@ -10,6 +10,6 @@ services:
       RMW_IMPLEMENTATION: rmw_cyclonedds_cpp
       ROS_DOMAIN_ID: "42"
       # Loopback inside the container. For other hosts: mount your own file and change this.
-      CYCLONEDDS_URI: file:///ws/src/arm_runtime/arm_runtime/config/cyclonedds-loopback.xml
+      CYCLONEDDS_URI: file:///ws/src/arm_tools/arm_tools/config/cyclonedds-loopback.xml
     volumes:
       - ../out/docker:/out

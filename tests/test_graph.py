@@ -27,12 +27,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from arm_runtime.embedded.dds import loopback_config_path
+from arm_tools.embedded.dds import loopback_config_path
 
 pytestmark = pytest.mark.dds
 
 _ids = itertools.count()
-ARMCTL = [sys.executable, "-m", "arm_runtime.cli"]
+ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
 
 
 def _domain() -> int:
@@ -103,7 +103,7 @@ class Probe:
     """An in-process node of the test's domain: joint states in, commands and services out."""
 
     def __init__(self, domain: int) -> None:
-        from arm_runtime.embedded import api
+        from arm_tools.embedded import api
 
         self.api = api
         self.context = api.Context()

@@ -11,7 +11,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>arm_model</exec_depend>
-  <exec_depend>arm_runtime</exec_depend>
+  <exec_depend>arm_tools</exec_depend>
   <exec_depend>arm_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -17,7 +17,7 @@ setup(
         ("share/" + package_name + "/urdf", glob("urdf/*.urdf")),
     ],
     install_requires=["setuptools", "pyyaml", "arm_sim", "arm_controller", "arm_analysis",
-                      "arm_runtime"],
+                      "arm_tools"],
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",

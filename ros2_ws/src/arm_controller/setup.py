@@ -12,7 +12,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "control", "matplotlib", "tqdm",
-                      "pyyaml", "rosbags", "arm_model", "arm_runtime"],
+                      "pyyaml", "rosbags", "arm_model", "arm_tools"],
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",

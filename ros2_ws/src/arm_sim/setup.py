@@ -11,7 +11,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "numpy", "arm_model", "arm_runtime"],
+    install_requires=["setuptools", "numpy", "arm_model", "arm_tools"],
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",

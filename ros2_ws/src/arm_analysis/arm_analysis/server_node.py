@@ -15,8 +15,8 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from arm_runtime import rclpy_api as rclpy
-from arm_runtime.node_main import run_node
+from arm_tools import rclpy_api as rclpy
+from arm_tools.node_main import run_node
 
 from arm_analysis.report import answer_query, error_response_fields
 

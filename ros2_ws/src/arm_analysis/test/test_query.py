@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from arm_analysis.errors import NotAnEquilibriumError, QueryError
 from arm_analysis.report import answer_query, error_response_fields
-from arm_runtime.cli import main as armctl
+from arm_tools.cli import main as armctl
 
 SRV = Path(__file__).resolve().parents[2] / "arm_interfaces" / "srv" / "Controllability.srv"
 

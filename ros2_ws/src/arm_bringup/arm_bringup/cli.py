@@ -1,6 +1,6 @@
 """``armctl bag report DIR``: metrics and plots of any bag of the arm graph.
 
-``armctl bag`` belongs to arm_runtime (record, play, info, recover); this package adds the
+``armctl bag`` belongs to arm_tools (record, play, info, recover); this package adds the
 ``report`` sub-verb through the runtime's ``armctl.bag_verbs`` entry-point group.
 """
 

@@ -23,8 +23,8 @@ from typing import Any
 
 import yaml
 from arm_model import ArmModel
-from arm_runtime.embedded.dds import ensure_dds_config
-from arm_runtime.launch import ProcessGroup, node_command
+from arm_tools.embedded.dds import ensure_dds_config
+from arm_tools.launch import ProcessGroup, node_command
 
 from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
 from arm_bringup.report import HEADLINE, report

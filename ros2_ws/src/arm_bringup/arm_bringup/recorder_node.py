@@ -17,9 +17,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from arm_runtime import rclpy_api as rclpy
-from arm_runtime.bag import BagWriter
-from arm_runtime.node_main import run_node
+from arm_tools import rclpy_api as rclpy
+from arm_tools.bag import BagWriter
+from arm_tools.node_main import run_node
 
 from arm_bringup.recorder_core import STATUS, TOPICS, Item, Orderer, StopRule, status_mode
 

@@ -1,10 +1,10 @@
-"""``armctl bag report`` is a sub-verb of arm_runtime's ``bag`` verb."""
+"""``armctl bag report`` is a sub-verb of arm_tools's ``bag`` verb."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from arm_runtime.cli import build_parser, main
+from arm_tools.cli import build_parser, main
 
 
 def test_report_is_a_bag_sub_verb() -> None:

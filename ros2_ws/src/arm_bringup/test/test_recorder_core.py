@@ -15,7 +15,7 @@ from arm_bringup.recorder_core import (
     leading_stamp_ns,
     status_mode,
 )
-from arm_runtime.embedded.messages import get_message, serialize
+from arm_tools.embedded.messages import get_message, serialize
 
 JointState = get_message("sensor_msgs/msg/JointState")
 Clock = get_message("rosgraph_msgs/msg/Clock")

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_runtime.interfaces import typestore
+from arm_tools.interfaces import typestore
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
@@ -205,12 +205,12 @@ def write_bag(bag_dir: Path, names: Sequence[str], joint_t_ns: NDArray[np.int64]
 @contextmanager
 def _open_writer(bag_dir: Path, topics: Sequence[tuple[str, str]]
                  ) -> Iterator[Callable[[str, int, bytes], None]]:
-    """``write(topic, t_ns, cdr_bytes)`` into a new MCAP bag: through ``arm_runtime.bag``
+    """``write(topic, t_ns, cdr_bytes)`` into a new MCAP bag: through ``arm_tools.bag``
     (offered QoS and type hashes as the ROS graph's recorder stores them) when it is
     installed, else through rosbags directly."""
     runtime_bag: Any = None
     with suppress(ImportError):
-        runtime_bag = importlib.import_module("arm_runtime.bag")
+        runtime_bag = importlib.import_module("arm_tools.bag")
     if runtime_bag is not None:
         # Headless: nothing to protect against a crash mid-run, so no periodic flushes.
         with runtime_bag.BagWriter(bag_dir, storage="mcap", flush_period_s=1e9) as bag:

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 from arm_model import ArmModel
-from arm_runtime import rclpy_api as rclpy
-from arm_runtime.interfaces import typestore
-from arm_runtime.node_main import run_node
+from arm_tools import rclpy_api as rclpy
+from arm_tools.interfaces import typestore
+from arm_tools.node_main import run_node
 
 from arm_controller.base import Controller, make_controller
 

@@ -11,8 +11,8 @@ import pytest
 from arm_controller.base import make_controller
 from arm_controller.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
 from arm_model import ArmModel
-from arm_runtime.cli import main as armctl
-from arm_runtime.interfaces import typestore
+from arm_tools.cli import main as armctl
+from arm_tools.interfaces import typestore
 from rosbags.rosbag2 import Reader
 
 NEAR_UPRIGHT = "0.05,-0.05,0.03,0,0,0"

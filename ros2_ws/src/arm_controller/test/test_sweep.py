@@ -23,7 +23,7 @@ from arm_controller.base import (
 from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
 from arm_controller.sweep import SweepGrid, simulate_batch
 from arm_model import ArmModel
-from arm_runtime.cli import main as armctl
+from arm_tools.cli import main as armctl
 
 STARTS = np.array([
     [0.05, -0.05, 0.03, 0.0, 0.0, 0.0],       # LQR catch

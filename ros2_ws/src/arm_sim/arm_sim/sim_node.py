@@ -22,8 +22,8 @@ import time
 from typing import Any
 
 from arm_model import ArmModel
-from arm_runtime import rclpy_api as rclpy
-from arm_runtime.node_main import run_node
+from arm_tools import rclpy_api as rclpy
+from arm_tools.node_main import run_node
 
 from arm_sim.plant import (
     CommandError,

@@ -2,7 +2,7 @@
 
 Building a message object and serializing it costs far more than a plant step, so the 1 kHz
 path writes the numbers into a pre-serialized message instead: the template is made once by
-rosbags' serializer (``arm_runtime.interfaces.typestore``, the same definitions ROS uses) with
+rosbags' serializer (``arm_tools.interfaces.typestore``, the same definitions ROS uses) with
 sentinel values, and the sentinels' byte offsets are where the numbers go. Both runtimes'
 publishers take serialized bytes (``Publisher.publish(bytes)``) and ``raw=True``
 subscriptions hand bytes over, so the node stays runtime-agnostic. Anything that does not fit
@@ -15,7 +15,7 @@ import struct
 from collections.abc import Sequence
 from typing import Any
 
-from arm_runtime.interfaces import typestore
+from arm_tools.interfaces import typestore
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"

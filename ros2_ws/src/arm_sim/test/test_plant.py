@@ -155,7 +155,7 @@ def test_lockstep_gate() -> None:
 
 
 def test_wire_bytes_equal_the_runtime_serializer() -> None:
-    from arm_runtime.embedded.messages import get_message, serialize
+    from arm_tools.embedded.messages import get_message, serialize
 
     JointState = get_message("sensor_msgs/msg/JointState")
     names = ["joint1", "joint2", "joint3"]
@@ -219,14 +219,14 @@ def test_sim_node_exits_2_on_a_bad_parameter() -> None:
     import subprocess
     import sys
 
-    from arm_runtime.embedded.dds import loopback_config_path
+    from arm_tools.embedded.dds import loopback_config_path
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), ARM_RUNTIME="embedded",
                CYCLONEDDS_URI=loopback_config_path().as_uri())
     for arg, message in (("rate_hz:=-5.0", "rate_hz must be in (0, 100000]"),
                          ("model:=no_such_arm", "no_such_arm")):
         result = subprocess.run(
-            [sys.executable, "-m", "arm_runtime.cli", "run", "arm_sim", "sim_node",
+            [sys.executable, "-m", "arm_tools.cli", "run", "arm_sim", "sim_node",
              "--ros-args", "-p", arg], env=env, capture_output=True, text=True, timeout=60)
         assert result.returncode == 2, result.stdout + result.stderr
         assert message in result.stdout + result.stderr

@@ -1,1 +1,0 @@
-"""The seam between the arm nodes and ROS 2 (see ``arm_runtime.rclpy_api``)."""

@@ -1,0 +1,97 @@
+"""``armctl``: one CLI whose verbs are contributed by the workspace's packages.
+
+A package adds a verb with an entry point in the group ``armctl.verbs``::
+
+    entry_points={"armctl.verbs": ["episode = arm_controller.cli:register_episode"]}
+
+The named callable receives the ``argparse`` sub-parsers object and adds its parser, setting
+``func`` (``args -> int`` exit code) with ``set_defaults``. The ``reproduce`` verb is shared: a
+package adds a target with an entry point in ``armctl.reproducers`` naming a callable
+``(out_dir: pathlib.Path) -> int``.
+
+Bad input is reported as ``armctl: error: ...`` with exit code 2: every validation error in
+the project is a ``ValueError`` (or ``TypeError``) subclass that names the field and range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from arm_tools.errors import ExternalShutdownException
+
+VERBS_GROUP = "armctl.verbs"
+REPRODUCERS_GROUP = "armctl.reproducers"
+EXIT_USAGE = 2
+
+
+def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    targets = {ep.name: ep for ep in entry_points(group=REPRODUCERS_GROUP)}
+    parser = sub.add_parser("reproduce", help="reproduce a paper and write a markdown report")
+    parser.add_argument("target", choices=sorted(targets) or None, help="which paper")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+
+    def run(args: argparse.Namespace) -> int:
+        reproducer: Callable[[Path], int] = targets[args.target].load()
+        return reproducer(args.out)
+
+    parser.set_defaults(func=run)
+
+
+def _requested_verb(argv: Sequence[str] | None) -> str | None:
+    """The verb named on the command line, if any (the first non-option argument)."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    for arg in args:
+        if not arg.startswith("-"):
+            return arg
+    return None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv`` naming a known verb only that verb's package is imported."""
+    parser = argparse.ArgumentParser(
+        prog="armctl",
+        description="Underactuated arm tools: the ros2 CLI's habits for the embedded runtime, "
+        "plus headless episodes, sweeps, analyses and paper reproductions.",
+    )
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    verbs = sorted(entry_points(group=VERBS_GROUP), key=lambda e: e.name)
+    wanted = _requested_verb(argv)
+    if wanted is not None and any(ep.name == wanted for ep in verbs):
+        # Importing every package's verbs (scipy, sympy, ...) costs seconds; load only one.
+        verbs = [ep for ep in verbs if ep.name == wanted]
+    for ep in verbs:
+        try:
+            register: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] = (
+                ep.load()
+            )
+        except ImportError as exc:
+            # One package's broken verb must not take the other verbs down with it.
+            print(f"armctl: warning: verb {ep.name!r} unavailable: {exc}", file=sys.stderr)
+            continue
+        register(sub)
+    if wanted is None or wanted == "reproduce" or len(verbs) != 1:
+        _add_reproduce(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"armctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+    except ExternalShutdownException:
+        return 0  # SIGTERM while spinning: a requested, clean stop
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
