@@ -465,6 +465,13 @@ class _Setup:
                                       "balance LQR; set roa_level explicitly")
         self.roa = _positive({"roa_level": level}, "roa_level")
         self.hanging = np.concatenate([_HANGING, np.zeros(3)])
+        self._tables: _Tables | None = None
+
+    def tables(self) -> _Tables:
+        """The per-step controller's float tables (built once, on first use)."""
+        if self._tables is None:
+            self._tables = _Tables(self)
+        return self._tables
 
 
 _SETUP_CACHE: dict[tuple[Any, ...], _Setup] = {}
@@ -536,11 +543,63 @@ class TorqueLimitedBatch(BatchLaw):
         return out
 
 
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+_WHY = {_POSTURE: "away from the plan: settle at the hanging rest",
+        _PUMPING: "at the hanging rest: start the swing-up plan",
+        _BALANCE: "x^T P x <= roa_level or end of plan"}
+
+
+class _Tables:
+    """The per-step law's constants as plain Python floats (no numpy on scalars in the hot
+    path): the plan and its TVLQR gains indexed by step, the two LQR gains, the cost-to-go
+    matrix and the bounds that decide when x^T P x can change the mode."""
+
+    def __init__(self, setup: _Setup) -> None:
+        plan = setup.plan
+        self.plan_x: list[tuple[float, ...]] = [tuple(r) for r in plan.x.tolist()]
+        self.plan_u: list[tuple[float, ...]] = [tuple(r) for r in plan.u.tolist()]
+        self.plan_k: list[tuple[float, ...]] = [tuple(r) for r in
+                                                plan.gains.reshape(-1, 12).tolist()]
+        self.steps = plan.x.shape[0]
+        self.plan_dt = plan.dt
+        self.k_bal: tuple[float, ...] = tuple(setup.k_bal.ravel().tolist())
+        self.k_hang: tuple[float, ...] = tuple(setup.k_hang.ravel().tolist())
+        self.p_bal: tuple[float, ...] = tuple(setup.p_bal.ravel().tolist())
+        eig = np.linalg.eigvalsh(0.5 * (setup.p_bal + setup.p_bal.T))
+        # lam_min |e|^2 <= e^T P e <= lam_max |e|^2, loosened by 1e-9 against rounding: the
+        # exact x^T P x is evaluated only when these bounds cannot decide the mode test.
+        self.lam_min = float(eig[0]) * (1.0 - 1e-9)
+        self.lam_max = float(eig[-1]) * (1.0 + 1e-9)
+        self.roa = setup.roa
+        self.exit_level = setup.exit_factor * setup.roa
+        self.start_angle = setup.start_angle
+        self.start_rate = setup.start_rate
+        self.abort = setup.abort
+        lim = setup.limits.tolist()
+        self.lim1, self.lim3 = float(lim[0]), float(lim[1])
+
+
+def _cost_to_go(p: Sequence[float], e: Sequence[float]) -> float:
+    """e^T P e for a 6-vector e and P (36 floats, row-major): the balance LQR's value."""
+    total = 0.0
+    for i in range(6):
+        ei = e[i]
+        row = 6 * i
+        total += ei * (p[row] * e[0] + p[row + 1] * e[1] + p[row + 2] * e[2]
+                       + p[row + 3] * e[3] + p[row + 4] * e[4] + p[row + 5] * e[5])
+    return total
+
+
 @register_controller("torque_limited")
 class TorqueLimitedController(Controller):
     """Swing-up within the torque limits: hanging-rest LQR (``posture``), a collocated
     swing-up tracked by TVLQR (``pumping``), LQR catch on a verified level set (``balance``).
     See the module docstring for the equations and the reasoning.
+
+    The per-step law (:meth:`compute_fast`) is the batch law written on floats: the same
+    tests in the same order, tables indexed by step, x^T P x only where it can change the
+    mode; both agree to rounding (tested).
     """
 
     defaults: ClassVar[Mapping[str, Any]] = {
@@ -563,49 +622,131 @@ class TorqueLimitedController(Controller):
                  torque_limits: Sequence[float] | None = None) -> None:
         super().__init__(model, params, torque_limits)
         self.setup = _setup_for(model, self.params, np.asarray(self.limits, dtype=float))
-        self._law = TorqueLimitedBatch(self.setup)
-        self._last_mode = -1
-        self._energy = float("nan")
-        self._t = 0.0
+        self._tab = self.setup.tables()
+        self.reset()
 
     def reset(self) -> None:
         super().reset()
-        self._law.reset(1)
-        self._last_mode = -1
+        self._mode = -1
+        self._t_start = 0.0
+        self._t = 0.0
+        self._x: tuple[float, ...] = (math.nan,) * 6
+        self._e_up: tuple[float, ...] = (math.nan,) * 6
+        self._sat = (False, False)
 
     def compute(self, t: float, q: Array, dq: Array) -> Array:
         qa = np.asarray(q, dtype=float)
         dqa = np.asarray(dq, dtype=float)
-        if qa.shape != (3,) or dqa.shape != (3,) or not (np.all(np.isfinite(qa))
-                                                         and np.all(np.isfinite(dqa))):
+        if qa.shape != (3,) or dqa.shape != (3,):
             raise ControllerError(f"q and dq must be 3 finite values each (got q={qa.tolist()}, "
                                   f"dq={dqa.tolist()})")
-        u = self._law.compute(t, qa[None], dqa[None])[0]
+        return np.array(self.compute_fast(t, qa.tolist(), dqa.tolist()))
+
+    def compute_fast(self, t: float, q: Sequence[float], dq: Sequence[float]
+                     ) -> tuple[float, float]:
+        """The law on plain floats (the episode's hot path): same modes and commands as
+        :class:`TorqueLimitedBatch` for one trajectory."""
+        try:
+            q1, q2, q3 = q
+            v1, v2, v3 = dq
+            total = q1 + q2 + q3 + v1 + v2 + v3 + t
+        except (TypeError, ValueError) as exc:
+            raise ControllerError(f"q and dq must be 3 finite values each (got q={q!r}, "
+                                  f"dq={dq!r})") from exc
+        if total - total != 0.0:        # NaN or inf anywhere
+            raise ControllerError(f"q and dq must be 3 finite values each (got q={list(q)}, "
+                                  f"dq={list(dq)})")
+        tab = self._tab
+        # Errors to the upright (wrapped angles), the balance LQR's state.
+        w1 = _PI - (_PI - q1) % _TWO_PI
+        w2 = _PI - (_PI - q2) % _TWO_PI
+        w3 = _PI - (_PI - q3) % _TWO_PI
+        e_up = (w1, w2, w3, v1, v2, v3)
+        prev = self._mode
+        mode = _POSTURE if prev < 0 else prev
+        # Balance: enter when x^T P x <= roa, leave when > exit_factor roa; the exact value
+        # only where the eigenvalue bounds cannot decide.
+        sq = w1 * w1 + w2 * w2 + w3 * w3 + v1 * v1 + v2 * v2 + v3 * v3
+        if (mode == _BALANCE and tab.lam_max * sq > tab.exit_level
+                and _cost_to_go(tab.p_bal, e_up) > tab.exit_level):
+            mode = _POSTURE
+        if tab.lam_min * sq <= tab.roa and _cost_to_go(tab.p_bal, e_up) <= tab.roa:
+            mode = _BALANCE
+        h1 = h2 = h3 = 0.0
+        if mode == _POSTURE:
+            h1 = _PI - (_PI - (q1 - _PI)) % _TWO_PI      # wrap(q1 - pi)
+            h2, h3 = w2, w3
+            ang, rate = tab.start_angle, tab.start_rate
+            if (-ang <= h1 <= ang and -ang <= h2 <= ang and -ang <= h3 <= ang
+                    and -rate <= v1 <= rate and -rate <= v2 <= rate and -rate <= v3 <= rate):
+                self._t_start = t
+                mode = _PUMPING
+        if mode == _PUMPING:
+            j = math.floor((t - self._t_start) / tab.plan_dt + 1e-9)
+            if j >= tab.steps:
+                mode = _BALANCE
+            else:
+                r1, r2, r3, r4, r5, r6 = tab.plan_x[j if j > 0 else 0]
+                e1 = _PI - (_PI - (q1 - r1)) % _TWO_PI
+                e2 = _PI - (_PI - (q2 - r2)) % _TWO_PI
+                e3 = _PI - (_PI - (q3 - r3)) % _TWO_PI
+                ab = tab.abort
+                if -ab <= e1 <= ab and -ab <= e2 <= ab and -ab <= e3 <= ab:
+                    e4, e5, e6 = v1 - r4, v2 - r5, v3 - r6
+                    k = tab.plan_k[j if j > 0 else 0]
+                    uf1, uf3 = tab.plan_u[j if j > 0 else 0]
+                    u1 = uf1 - (k[0] * e1 + k[1] * e2 + k[2] * e3 + k[3] * e4 + k[4] * e5
+                                + k[5] * e6)
+                    u3 = uf3 - (k[6] * e1 + k[7] * e2 + k[8] * e3 + k[9] * e4 + k[10] * e5
+                                + k[11] * e6)
+                else:
+                    mode = _POSTURE
+                    h1 = _PI - (_PI - (q1 - _PI)) % _TWO_PI
+                    h2, h3 = w2, w3
+        if mode == _BALANCE:
+            k = tab.k_bal
+            u1 = -(k[0] * w1 + k[1] * w2 + k[2] * w3 + k[3] * v1 + k[4] * v2 + k[5] * v3)
+            u3 = -(k[6] * w1 + k[7] * w2 + k[8] * w3 + k[9] * v1 + k[10] * v2 + k[11] * v3)
+        elif mode == _POSTURE:
+            k = tab.k_hang
+            u1 = -(k[0] * h1 + k[1] * h2 + k[2] * h3 + k[3] * v1 + k[4] * v2 + k[5] * v3)
+            u3 = -(k[6] * h1 + k[7] * h2 + k[8] * h3 + k[9] * v1 + k[10] * v2 + k[11] * v3)
+        lim1, lim3 = tab.lim1, tab.lim3
+        c1 = lim1 if u1 > lim1 else (-lim1 if u1 < -lim1 else u1)
+        c3 = lim3 if u3 > lim3 else (-lim3 if u3 < -lim3 else u3)
         self.steps += 1
-        self.saturated_steps += self._law.saturated[0]
-        mode = int(self._law.modes[0])
-        self._energy = float(self.model.energy(qa, dqa))
-        if mode != self._last_mode:
-            old = MODES[self._last_mode] if self._last_mode >= 0 else "start"
-            why = {_POSTURE: "away from the plan: settle at the hanging rest",
-                   _PUMPING: "at the hanging rest: start the swing-up plan",
-                   _BALANCE: "x^T P x <= roa_level or end of plan"}[mode]
-            self.transitions.append(Transition(t, old, MODES[mode], why,
-                                               self._energy - self.model.upright_energy))
-            self._last_mode = mode
+        s1, s3 = c1 != u1, c3 != u3
+        if s1 or s3:
+            self.saturated_steps += (s1, s3)
+        self._sat = (s1, s3)
         self._t = t
-        return u
+        self._x = (q1, q2, q3, v1, v2, v3)
+        self._e_up = e_up
+        if mode != prev:
+            self._transition(t, prev, mode)
+        return c1, c3
+
+    def _transition(self, t: float, prev: int, mode: int) -> None:
+        q1, q2, q3, v1, v2, v3 = self._x
+        energy = float(self.model.energy(np.array([q1, q2, q3]), np.array([v1, v2, v3])))
+        old = MODES[prev] if prev >= 0 else "start"
+        self.transitions.append(Transition(t, old, MODES[mode], _WHY[mode],
+                                           energy - self.model.upright_energy))
+        self._mode = mode
 
     def status(self) -> ControllerStatus:
-        mode = MODES[self._last_mode] if self._last_mode >= 0 else "posture"
+        mode = MODES[self._mode] if self._mode >= 0 else "posture"
         last = self.transitions[-1] if self.transitions else None
+        x = self._x
+        energy = float(self.model.energy(np.array(x[:3]), np.array(x[3:])))
         return ControllerStatus(
             controller=self.name, mode=mode,
             last_transition=f"{last.from_mode}->{last.to_mode}" if last else "",
-            energy=self._energy, energy_error=self._energy - self.model.upright_energy,
-            saturated=tuple(bool(b) for b in self._law.saturated[0]),
-            extras={"cost_to_go": float(self._law.value[0]), "roa_level": self.setup.roa,
-                    "plan_time": float(self._t - self._law.t_start[0])
+            energy=energy, energy_error=energy - self.model.upright_energy,
+            saturated=tuple(bool(b) for b in self._sat),
+            extras={"cost_to_go": _cost_to_go(self._tab.p_bal, self._e_up),
+                    "roa_level": self.setup.roa,
+                    "plan_time": float(self._t - self._t_start)
                     if mode == "pumping" else float("nan")})
 
     def batch_law(self) -> TorqueLimitedBatch:
