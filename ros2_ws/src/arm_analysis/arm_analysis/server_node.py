@@ -15,19 +15,19 @@ import time
 from collections import OrderedDict
 from typing import Any
 
-from arm_tools import rclpy_api as rclpy
+import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
+from arm_interfaces.srv import Controllability
 from arm_tools.node_main import run_node
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
 
 from arm_analysis.report import answer_query, error_response_fields
-
-Controllability = rclpy.get_service("arm_interfaces/srv/Controllability")
-ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
 
 _CACHE_SIZE = 128
 Key = tuple[str, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
-class ControllabilityServer(rclpy.Node):
+class ControllabilityServer(Node):
     def __init__(self) -> None:
         super().__init__("controllability_server")
         descriptor = ParameterDescriptor(
@@ -53,7 +53,7 @@ class ControllabilityServer(rclpy.Node):
             return
         self.get_logger().info(f"warm-up done in {time.monotonic() - start:.1f} s")
 
-    def _answer(self, request: Any) -> dict[str, Any]:
+    def _answer(self, request: Controllability.Request) -> dict[str, Any]:
         key: Key = (request.model or self.model,
                     tuple(int(j) for j in request.passive_joints), bool(request.gravity),
                     tuple(float(v) for v in request.configuration),
@@ -69,7 +69,8 @@ class ControllabilityServer(rclpy.Node):
             self._answers.popitem(last=False)
         return fields
 
-    def _on_request(self, request: Any, response: Any) -> Any:
+    def _on_request(self, request: Controllability.Request,
+                    response: Controllability.Response) -> Controllability.Response:
         try:
             fields = self._answer(request)
         except Exception as exc:

@@ -1,4 +1,4 @@
-"""``armctl launch <pkg> <graph>``: the embedded launcher of a graph of :mod:`arm_bringup.graph`.
+"""``armctl launch <pkg> <graph>``: the project's launcher of a graph of :mod:`arm_bringup.graph`.
 
 Each node runs as its own process (``armctl run``'s resolution, own process group, logs in
 ``OUT/logs/<node>.log``) with the graph's parameters file plus ``--set NODE.PARAM=VALUE``
@@ -23,8 +23,7 @@ from typing import Any
 
 import yaml
 from arm_model import ArmModel
-from arm_tools.embedded.dds import ensure_dds_config
-from arm_tools.launch import ProcessGroup, node_command
+from arm_tools.launch import ProcessGroup, local_discovery, node_command
 
 from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
 from arm_bringup.report import HEADLINE, report
@@ -84,8 +83,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
     if hold_s is not None:
         extra[recorder.name].append(f"hold_s:={hold_s}")
-    env = dict(os.environ)
-    env["CYCLONEDDS_URI"] = ensure_dds_config()   # the shipped loopback config unless set
+    env = local_discovery(os.environ)   # LOCALHOST unless the user chose a range
     env.setdefault("PYTHONUNBUFFERED", "1")
 
     logs: list[Any] = []

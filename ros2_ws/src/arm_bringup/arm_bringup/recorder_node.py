@@ -14,16 +14,29 @@ Parameters: ``output`` (bag directory, must not exist), ``storage`` (mcap | sqli
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
-from arm_tools import rclpy_api as rclpy
+import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
+from arm_interfaces.msg import ControllerStatus
 from arm_tools.bag import BagWriter
 from arm_tools.node_main import run_node
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from arm_bringup.recorder_core import STATUS, TOPICS, Item, Orderer, StopRule, status_mode
 
-ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
+MESSAGE_TYPES: dict[str, type] = {
+    "rosgraph_msgs/msg/Clock": Clock,
+    "sensor_msgs/msg/JointState": JointState,
+    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
+    "arm_interfaces/msg/ControllerStatus": ControllerStatus,
+}
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "output": ("bag", "bag directory (must not exist)"),
@@ -34,7 +47,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
-class RecorderNode(rclpy.Node):
+class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("graph_recorder")
         p = {}
@@ -50,12 +63,11 @@ class RecorderNode(rclpy.Node):
         self._next_flush_ns = 1_000_000_000
         self._last_flush = self._last_write = time.monotonic()
         self.written = 0
-        deep = rclpy.QoSProfile(depth=10000)
+        deep = QoSProfile(depth=10000)
         for topic, (type_name, _rank) in TOPICS.items():
             self.bag.add_topic(topic, type_name)   # offered QoS: reliable, volatile, depth 10
-            self.create_subscription(rclpy.get_message(type_name), topic,
-                                     lambda data, topic=topic: self._on_data(topic, data),
-                                     deep, raw=True)
+            self.create_subscription(MESSAGE_TYPES[type_name], topic,
+                                     functools.partial(self._on_data, topic), deep, raw=True)
         self.create_timer(0.25, self._on_timer)
         self.get_logger().info(f"recording {sorted(TOPICS)} to {p['output']}")
 
@@ -103,13 +115,8 @@ class RecorderNode(rclpy.Node):
                                f"(received {self.orderer.counts})")
 
 
-def _spin_until_done(node: RecorderNode) -> None:
-    while rclpy.ok() and not node.done:
-        rclpy.spin_once(node, timeout_sec=0.1)
-
-
 def main(args: list[str] | None = None) -> int:
-    return run_node(RecorderNode, args, "graph_recorder", spin=_spin_until_done,
+    return run_node(RecorderNode, args, "graph_recorder", done=lambda node: node.done,
                     on_exit=lambda node: node.finish("shut down"),
                     usage_errors=(ValueError, FileExistsError, FileNotFoundError))
 

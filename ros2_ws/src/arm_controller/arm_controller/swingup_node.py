@@ -18,22 +18,22 @@ from __future__ import annotations
 import math
 import struct
 import time
-from collections.abc import Sequence
 from typing import Any
 
+import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
 import numpy as np
+from arm_interfaces.msg import ControllerStatus
 from arm_model import ArmModel
-from arm_tools import rclpy_api as rclpy
-from arm_tools.interfaces import typestore
 from arm_tools.node_main import run_node
+from arm_tools.wire import Float64ArrayCodec, JointStateDecoder
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from arm_controller.base import Controller, make_controller
-
-JointState = rclpy.get_message("sensor_msgs/msg/JointState")
-Float64MultiArray = rclpy.get_message("std_msgs/msg/Float64MultiArray")
-ControllerStatus = rclpy.get_message("arm_interfaces/msg/ControllerStatus")
-ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
-TimeMsg = rclpy.get_message("builtin_interfaces/msg/Time")
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "model": ("lai2011_table1", "the controller's nominal model: preset name or YAML path"),
@@ -42,60 +42,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "status_rate_hz": (50.0, "status rate in state time (Hz), besides every transition"),
     "compute_time_in_status": (True, "false writes 0: lockstep bags become bit-identical"),
 }
+_STAMP = struct.Struct("<iI")   # a JointState's header stamp, right after the CDR header
 
 
-_SENTINEL = 1.2345678901234567e-300
-
-
-class JointStateCodec:
-    """Raw CDR in, numbers out, for the 1 kHz path (message objects cost more than the law).
-
-    The template is a JointState with the expected names and an empty frame_id serialized by
-    rosbags (the definitions ROS uses); a sample with the same bytes outside the stamp and the
-    numbers is read with struct, anything else (other names, order, frame_id) through the
-    full deserializer. Commands go out pre-serialized as Float64MultiArray with an empty
-    layout. Both runtimes publish bytes and hand raw samples to ``raw=True`` callbacks.
-    """
-
-    def __init__(self, names: Sequence[str]) -> None:
-        store = typestore()
-        self.store = store
-        n = len(names)
-        fill = np.full(n, _SENTINEL)
-        stamp = store.types["builtin_interfaces/msg/Time"](sec=0, nanosec=0)
-        header = store.types["std_msgs/msg/Header"](stamp=stamp, frame_id="")
-        raw = bytes(store.serialize_cdr(store.types["sensor_msgs/msg/JointState"](
-            header=header, name=list(names), position=fill, velocity=fill, effort=fill),
-            "sensor_msgs/msg/JointState"))
-        sentinel = struct.pack("<d", _SENTINEL)
-        first = raw.index(sentinel)
-        second = raw.index(sentinel * n, first + 8 * n)
-        self.size = len(raw)
-        self.prefix = raw[12:first]          # frame_id, names, position count
-        self.first, self.second = first, second
-        self.unpack = struct.Struct(f"<{n}d").unpack_from
-        self.n = n
-
-    def decode(self, data: bytes) -> tuple[float, list[float], list[float]] | None:
-        """(t, q, dq), or None when the sample is not in the template's layout."""
-        if len(data) != self.size or data[12:self.first] != self.prefix:
-            return None
-        sec, nanosec = struct.unpack_from("<iI", data, 4)
-        return (sec + nanosec * 1e-9, list(self.unpack(data, self.first)),
-                list(self.unpack(data, self.second)))
-
-    def deserialize(self, data: bytes) -> Any:
-        return self.store.deserialize_cdr(data, "sensor_msgs/msg/JointState")
-
-    @staticmethod
-    def encode_command(values: Sequence[float]) -> bytes:
-        m = len(values)
-        pad = b"\0\0\0\0" if m else b""      # float64 alignment from the body origin
-        return (b"\0\x01\0\0" + struct.pack("<III", 0, 0, m) + pad
-                + struct.pack(f"<{m}d", *values))
-
-
-class SwingupNode(rclpy.Node):
+class SwingupNode(Node):
     def __init__(self) -> None:
         super().__init__("swingup")
         p = {name: self._declare(name, default, text)
@@ -132,14 +82,15 @@ class SwingupNode(rclpy.Node):
         self._status_slot = -1
         self._transitions = 0
         self._last_warning = -math.inf
-        deep = rclpy.QoSProfile(depth=1000)  # the recorder must not lose samples when it lags
+        deep = QoSProfile(depth=1000)  # the recorder must not lose samples when it lags
         self.command_pub = self.create_publisher(Float64MultiArray,
                                                  "/effort_controller/commands", deep)
         self.status_pub = self.create_publisher(ControllerStatus, "/arm_controller/status", deep)
         # Keep only the newest state: a controller that lags must act on fresh data.
-        self.codec = JointStateCodec(self.names)
+        self.states = JointStateDecoder(self.names)
+        self.commands = Float64ArrayCodec()
         self.create_subscription(JointState, "/joint_states", self._on_state,
-                                 rclpy.QoSProfile(depth=1), raw=True)
+                                 QoSProfile(depth=1), raw=True)
         self.get_logger().info(f"controller {name!r} on {self.model.params.name} "
                                f"(active joints {list(self.model.active_joints)}), "
                                f"parameters {overrides or 'default'}")
@@ -156,14 +107,14 @@ class SwingupNode(rclpy.Node):
 
     def _state(self, data: bytes) -> tuple[float, list[float], list[float]] | None:
         """(t, q, dq) in joint1..N order, or None (warned) for a malformed message."""
-        fast = self.codec.decode(data)
+        fast = self.states.decode(data)
         if fast is not None:
             if not all(math.isfinite(v) for v in fast[1] + fast[2]):
                 self._warn("/joint_states holds NaN or inf; ignored")
                 return None
             return fast
         try:
-            msg = self.codec.deserialize(data)
+            msg = self.states.deserialize(data)
         except Exception as exc:
             self._warn(f"/joint_states sample could not be read ({exc}); ignored")
             return None
@@ -195,7 +146,7 @@ class SwingupNode(rclpy.Node):
         start = time.perf_counter()
         tau = self.controller.compute(t, np.array(q), np.array(dq))
         elapsed = time.perf_counter() - start
-        self.command_pub.publish(self.codec.encode_command([float(v) for v in tau]))
+        self.command_pub.publish(self.commands.encode([float(v) for v in tau]))
         slot = math.floor(t * self.status_rate + 1e-9)
         transitions = len(self.controller.transitions)
         if slot != self._status_slot or transitions != self._transitions:
@@ -209,8 +160,8 @@ class SwingupNode(rclpy.Node):
             energy=float(s.energy), energy_error=float(s.energy_error), v1=float(s.v1),
             v2=float(s.v2), saturated=[bool(b) for b in s.saturated],
             compute_time=elapsed if self.with_compute_time else 0.0)
-        sec, nanosec = struct.unpack("<iI", stamp_bytes)   # the state's own stamp
-        msg.header.stamp = TimeMsg(sec=sec, nanosec=nanosec)
+        sec, nanosec = _STAMP.unpack(stamp_bytes)   # the state's own stamp
+        msg.header.stamp = Time(sec=sec, nanosec=nanosec)
         self.status_pub.publish(msg)
 
 

@@ -21,9 +21,19 @@ import math
 import time
 from typing import Any
 
+import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
+from arm_interfaces.srv import SetState
 from arm_model import ArmModel
-from arm_tools import rclpy_api as rclpy
 from arm_tools.node_main import run_node
+from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
 from arm_sim.plant import (
     CommandError,
@@ -33,16 +43,6 @@ from arm_sim.plant import (
     SimError,
     config_from_parameters,
 )
-from arm_sim.wire import JointStateEncoder, decode_float64_array
-
-JointState = rclpy.get_message("sensor_msgs/msg/JointState")
-Float64MultiArray = rclpy.get_message("std_msgs/msg/Float64MultiArray")
-Clock = rclpy.get_message("rosgraph_msgs/msg/Clock")
-TimeMsg = rclpy.get_message("builtin_interfaces/msg/Time")
-ParameterDescriptor = rclpy.get_message("rcl_interfaces/msg/ParameterDescriptor")
-Trigger = rclpy.get_service("std_srvs/srv/Trigger")
-SetBool = rclpy.get_service("std_srvs/srv/SetBool")
-SetState = rclpy.get_service("arm_interfaces/srv/SetState")
 
 COMMANDS = "/effort_controller/commands"
 
@@ -67,11 +67,11 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
-def _stamp(t_ns: int) -> Any:
-    return TimeMsg(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+def _stamp(t_ns: int) -> Time:
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
-class SimNode(rclpy.Node):
+class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("sim_node")
         p = {}
@@ -102,6 +102,7 @@ class SimNode(rclpy.Node):
         rate = float(p["clock_rate_hz"])
         self.clock_every = 1 if rate <= 0 else max(1, round(config.rate_hz / rate))
         self.encoder = JointStateEncoder(self.names)
+        self.commands = Float64ArrayCodec()
         self.schedule = RealTimeSchedule(config.period)
         self._stamp0 = 0       # node clock at t = 0 when stamps are not sim time
         # Published state -> next command arrival (wall s), for the statistics line.
@@ -115,14 +116,14 @@ class SimNode(rclpy.Node):
         self._last_reject_warning = -math.inf
 
         # Reliable with a deep writer history: the recorder must not lose samples when it lags.
-        deep = rclpy.QoSProfile(depth=1000)
+        deep = QoSProfile(depth=1000)
         self.joint_pub = self.create_publisher(JointState, "/joint_states", deep)
         self.clock_pub = (self.create_publisher(Clock, "/clock", deep)
                           if self.sim_stamps else None)
         self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)
         # forward_command_controller subscribes with SystemDefaultsQoS (reliable, keep last 1).
         self.create_subscription(Float64MultiArray, COMMANDS, self._on_command,
-                                 rclpy.QoSProfile(depth=1), raw=True)
+                                 QoSProfile(depth=1), raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetState, "~/set_state", self._on_set_state)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -163,7 +164,7 @@ class SimNode(rclpy.Node):
         if self.clock_pub is not None and plant.steps % self.clock_every == 0:
             self.clock_pub.publish(Clock(clock=_stamp(t_ns)))
         q, dq = plant.measurement()
-        # Pre-serialized JointState (arm_sim.wire): message objects cost more than the step.
+        # Pre-serialized JointState (arm_tools.wire): message objects cost more than the step.
         self.joint_pub.publish(self.encoder.encode(t_ns, q, dq, plant.applied))
         if self.energy_every and plant.steps % self.energy_every == 0:
             self.energy_pub.publish(Float64MultiArray(data=list(plant.energy())))
@@ -210,7 +211,7 @@ class SimNode(rclpy.Node):
             self.latencies.append(time.monotonic() - self._published_at)
             self._published_at = math.nan    # only the first command after each state
         try:
-            self.plant.set_command(decode_float64_array(data))
+            self.plant.set_command(self.commands.decode(data))
         except CommandError as exc:
             self.rejected += 1
             now = time.monotonic()
@@ -225,7 +226,8 @@ class SimNode(rclpy.Node):
             if not self.paused:
                 self._advance()
 
-    def _on_reset(self, request: Any, response: Any) -> Any:
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
         self.plant.reset()
         if self.started:
             self._publish()
@@ -233,7 +235,8 @@ class SimNode(rclpy.Node):
         response.message = f"reset to {list(self.plant.initial)} at t = {self.plant.t:.3f} s"
         return response
 
-    def _on_set_state(self, request: Any, response: Any) -> Any:
+    def _on_set_state(self, request: SetState.Request, response: SetState.Response
+                      ) -> SetState.Response:
         try:
             self.plant.set_state(list(request.position), list(request.velocity))
         except SimError as exc:
@@ -246,7 +249,8 @@ class SimNode(rclpy.Node):
         response.message = f"state set at t = {self.plant.t:.3f} s"
         return response
 
-    def _on_pause(self, request: Any, response: Any) -> Any:
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response
+                  ) -> SetBool.Response:
         if self.paused and not request.data:
             self.schedule.restart(time.monotonic(), self.plant.steps)   # no catch-up burst
         self.paused = bool(request.data)
@@ -254,7 +258,8 @@ class SimNode(rclpy.Node):
         response.message = "paused" if self.paused else "running"
         return response
 
-    def _on_step(self, request: Any, response: Any) -> Any:
+    def _on_step(self, request: Trigger.Request, response: Trigger.Response
+                 ) -> Trigger.Response:
         if not self.paused:
             response.success = False
             response.message = "not paused: call ~/pause with data: true first"

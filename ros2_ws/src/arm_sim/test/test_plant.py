@@ -1,4 +1,5 @@
-"""The simulator core without DDS: stepping, saturation, watchdog, command checks, lockstep."""
+"""The simulator core without DDS: stepping, saturation, watchdog, command checks, lockstep;
+the pre-serialized messages against rclpy's serializer."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import pytest
 from arm_model import ArmModel, rk4_step
 from arm_model.fast3 import Chain3
 from arm_sim.plant import PAPER_X0, CommandError, LockstepGate, Plant, SimConfig, SimError
-from arm_sim.wire import JointStateEncoder, decode_float64_array
 
 
 @pytest.fixture(scope="module")
@@ -154,24 +154,31 @@ def test_lockstep_gate() -> None:
     assert gate.command_arrived() is True        # back in lockstep
 
 
-def test_wire_bytes_equal_the_runtime_serializer() -> None:
-    from arm_tools.embedded.messages import get_message, serialize
+def test_wire_bytes_equal_rclpys_serializer() -> None:
+    from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, JointStateEncoder
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-    JointState = get_message("sensor_msgs/msg/JointState")
     names = ["joint1", "joint2", "joint3"]
     encoded = JointStateEncoder(names).encode(3_000_000_007, [1.0, 2.0, 3.0], [4.0, 5.0, 6.0],
                                               [7.0, 0.0, 9.0])
     msg = JointState(name=names, position=[1.0, 2.0, 3.0], velocity=[4.0, 5.0, 6.0],
                      effort=[7.0, 0.0, 9.0])
     msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 7
-    assert encoded == serialize(msg)
-    Array = get_message("std_msgs/msg/Float64MultiArray")
-    Dim = get_message("std_msgs/msg/MultiArrayDimension")
+    assert encoded == serialize_message(msg)
+    decoder = JointStateDecoder(names)
+    assert decoder.decode(encoded) == (3.000000007, [1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
+    msg.header.frame_id = "base"          # another layout: the caller deserializes instead
+    assert decoder.decode(serialize_message(msg)) is None
+    codec = Float64ArrayCodec()
     for data in ([], [1.5], [1.5, -2.5], [1.0, 2.0, 3.0]):
-        assert decode_float64_array(serialize(Array(data=data))) == data
-    with_layout = Array(data=[1.0, 2.0])
-    with_layout.layout.dim = [Dim(label="joints", size=2, stride=2)]
-    assert decode_float64_array(serialize(with_layout)) == [1.0, 2.0]
+        raw = serialize_message(Float64MultiArray(data=data))
+        assert codec.encode(data) == raw and codec.decode(raw) == data
+    with_layout = Float64MultiArray(data=[1.0, 2.0])
+    with_layout.layout.dim = [MultiArrayDimension(label="joints", size=2, stride=2)]
+    with_layout.layout.data_offset = 1
+    assert codec.decode(serialize_message(with_layout)) == [1.0, 2.0]
 
 
 def test_real_time_schedule_catches_up_and_skips() -> None:
@@ -215,18 +222,14 @@ def test_bad_parameter_types_name_the_parameter(name: str, value: object) -> Non
 
 
 def test_sim_node_exits_2_on_a_bad_parameter() -> None:
-    import os
     import subprocess
-    import sys
 
-    from arm_tools.embedded.dds import loopback_config_path
+    from arm_tools.launch import node_command
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), ARM_RUNTIME="embedded",
-               CYCLONEDDS_URI=loopback_config_path().as_uri())
     for arg, message in (("rate_hz:=-5.0", "rate_hz must be in (0, 100000]"),
                          ("model:=no_such_arm", "no_such_arm")):
-        result = subprocess.run(
-            [sys.executable, "-m", "arm_tools.cli", "run", "arm_sim", "sim_node",
-             "--ros-args", "-p", arg], env=env, capture_output=True, text=True, timeout=60)
+        result = subprocess.run(node_command("arm_sim", "sim_node", ["--ros-args", "-p", arg]),
+                                capture_output=True, text=True, timeout=60)
         assert result.returncode == 2, result.stdout + result.stderr
         assert message in result.stdout + result.stderr
+        assert "Traceback" not in result.stderr

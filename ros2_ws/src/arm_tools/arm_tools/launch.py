@@ -11,7 +11,9 @@ For the bringup package's ``armctl launch``::
     # leaving the block stops the rest: SIGINT, then SIGTERM, then SIGKILL (whole groups)
 
 Every child runs in a new session, so signals reach its own children too and nothing is left
-behind; ``stop_all`` returns the exit codes by name.
+behind; ``stop_all`` returns the exit codes by name. Children get
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the environment already sets a range: Fast
+DDS's default discovery would multicast out of every interface.
 """
 
 from __future__ import annotations
@@ -20,17 +22,62 @@ import contextlib
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Mapping, Sequence
+from importlib.metadata import PackageNotFoundError, distribution
+from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from arm_tools.verbs.run import command_line
+DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+
+
+def local_discovery(env: Mapping[str, str]) -> dict[str, str]:
+    """A copy of ``env`` with discovery on this machine unless it names a range itself.
+
+    An empty value counts as unset: rcl then falls back to its default (the subnet).
+    """
+    out = dict(env)
+    if not out.get(DISCOVERY_RANGE):
+        out[DISCOVERY_RANGE] = "LOCALHOST"
+    return out
+
+
+def find_executable(package: str, executable: str) -> Path | None:
+    """``<prefix>/lib/<package>/<executable>`` on ``AMENT_PREFIX_PATH`` (``ros2 run``'s rule)."""
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        path = Path(prefix) / "lib" / package / executable
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    return None
+
+
+def _entry_point_command(package: str, executable: str, args: Sequence[str]) -> list[str]:
+    """A fresh interpreter running the package's console script (no colcon install)."""
+    try:
+        found = {ep.name: ep.value for ep in distribution(package).entry_points
+                 if ep.group == "console_scripts"}
+    except PackageNotFoundError as exc:
+        raise ValueError(f"package {package!r} not found (not on AMENT_PREFIX_PATH, not "
+                         f"installed in {sys.executable})") from exc
+    if executable not in found:
+        raise ValueError(f"no executable {executable!r} in package {package!r} (executables: "
+                         f"{', '.join(sorted(found)) or 'none'})")
+    module, _, attr = found[executable].partition(":")
+    call = "".join(f".{part}" for part in attr.split(".") if part)
+    code = (f"import sys, importlib; sys.argv[0] = {executable!r}; "
+            f"sys.exit(importlib.import_module({module.strip()!r}){call}())")
+    return [sys.executable, "-c", code, *args]
 
 
 def node_command(package: str, executable: str, args: Sequence[str] = ()) -> list[str]:
-    """argv that runs a package's console script (``armctl run``'s resolution)."""
-    return command_line(package, executable, list(args))
+    """argv that runs a package's executable: the ``ros2 run`` layout when installed (colcon,
+    apt), else the package's console script in this interpreter."""
+    path = find_executable(package, executable)
+    if path is not None:
+        return [str(path), *args]
+    return _entry_point_command(package, executable, args)
 
 
 class ProcessGroup:
@@ -65,6 +112,7 @@ class ProcessGroup:
         child_env = dict(self._env if self._env is not None else os.environ)
         if env:
             child_env.update(env)
+        child_env = local_discovery(child_env)
         proc = subprocess.Popen(
             list(argv),
             env=child_env,

@@ -13,7 +13,12 @@ most ``SLICE_S`` and stops between callbacks, then ``on_exit`` runs (the context
 so its log lines reach /rosout), the node is destroyed and the context shut down. Exit code 0.
 
 A signal while the node is still being constructed (a controller planning its swing-up) ends
-the process at once, also with exit code 0.
+the process at once, also with exit code 0. So does one while the executable is still importing
+(numpy, scipy, rclpy: about a second): importing this module makes an uncaught
+``KeyboardInterrupt`` a quiet exit 0 and SIGTERM raise it, as long as nobody else handles them
+(:func:`quiet_early_signals`; node modules import it before their heavy imports). Signals that
+arrive while ``run_node`` starts (before its handlers are in place) end it the same way. Only the
+interpreter's own start-up, before any Python code runs, keeps the default signal actions.
 
 A node whose constructor rejects its parameters (a ``ValueError``/``FileNotFoundError`` naming
 the parameter and its range) is a usage error: the message is logged, exit code 2, no traceback.
@@ -21,16 +26,72 @@ the parameter and its range) is a usage error: the message is logged, exit code 
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from types import FrameType
+from contextlib import contextmanager, suppress
+from types import FrameType, TracebackType
 from typing import Any, TypeVar
 
-import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
+_early_signal: list[int] = []     # a signal that arrived before run_node took over
+
+
+def _early_handler(signum: int, _frame: FrameType | None) -> None:
+    _early_signal.append(signum)
+    raise KeyboardInterrupt
+
+
+def _quiet_excepthook(kind: type[BaseException], exc: BaseException,
+                      tb: TracebackType | None) -> None:
+    # After an early signal any uncaught exception is its consequence: the KeyboardInterrupt
+    # itself, or e.g. the ImportError a C extension makes of it while it initializes.
+    if _early_signal or issubclass(kind, KeyboardInterrupt):
+        for stream in (sys.stdout, sys.stderr):
+            with suppress(OSError, ValueError):
+                stream.flush()
+        os._exit(0)
+    sys.__excepthook__(kind, exc, tb)
+
+
+def _quiet_unraisablehook(unraisable: Any) -> None:
+    # The KeyboardInterrupt landed in a finalizer or import-lock callback, which swallows it;
+    # run_node sees the recorded signal and returns at once.
+    if _early_signal and isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+def quiet_early_signals() -> None:
+    """SIGINT/SIGTERM before :func:`run_node` runs end the process with exit 0, no traceback.
+
+    Both raise KeyboardInterrupt (SIGINT does anyway) and the uncaught exception that follows
+    is a quiet exit. Changes nothing in a thread other than the main one or where the process
+    already has its own handlers or excepthook (a test runner, an application embedding the
+    node).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if sys.excepthook is sys.__excepthook__:
+        sys.excepthook = _quiet_excepthook
+    if sys.unraisablehook is sys.__unraisablehook__:
+        sys.unraisablehook = _quiet_unraisablehook
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _early_handler)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _early_handler)
+
+
+quiet_early_signals()   # before rclpy: its import and the node's imports take a while
+
+import rclpy  # noqa: E402 - after the guard above on purpose
+from rclpy.executors import (  # noqa: E402
+    Executor,
+    ExternalShutdownException,
+    SingleThreadedExecutor,
+)
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 N = TypeVar("N")
 EXIT_USAGE = 2
@@ -112,16 +173,24 @@ def run_node(make_node: Callable[[], N], args: list[str] | None, name: str, *,
     ``on_exit(node)`` runs before the node is destroyed, after a signal too.
     """
     with stop_on_signals() as stop:
+        if _early_signal:   # raised during the imports but swallowed there
+            return 0
         init(args)
         try:
             stop.interruptible = True
             try:
                 node = make_node()
-            except usage_errors as exc:
-                rclpy.logging.get_logger(name).error(str(exc))
-                return EXIT_USAGE
             except KeyboardInterrupt:
                 return 0
+            except usage_errors as exc:
+                if stop:
+                    return 0
+                rclpy.logging.get_logger(name).error(str(exc))
+                return EXIT_USAGE
+            except Exception:
+                if stop:   # what an interrupted C extension made of the KeyboardInterrupt
+                    return 0
+                raise
             finally:
                 stop.interruptible = False
             ros_node: Any = node
