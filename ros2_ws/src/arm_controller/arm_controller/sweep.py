@@ -112,8 +112,8 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     noisy = bool(np.any(sigma > 0))
     delay = plant.delay_steps
     pending = [np.zeros((batch, m)) for _ in range(delay)]
-    step3 = (fast3.make_rk4(fast3.Coefficients3.from_model(sim_model), np.cos, np.sin)
-             if n == 3 else None)
+    # 3 links: the compiled batch kernel (numpy binding of the same equations without numba)
+    chain3 = fast3.Coefficients3.from_model(sim_model) if n == 3 else None
     law.reset(batch)
     peak = np.zeros((batch, m))
     saturated = np.zeros((batch, m))
@@ -138,10 +138,10 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         integral += applied * applied * control_dt
         tau[:, active] = applied
         previous = x
-        for _ in range(substeps):
-            if step3 is not None:
-                x = np.stack(step3(*x.T, *tau.T, config.dt), axis=-1)
-            else:
+        if chain3 is not None:
+            x = fast3.rollout(chain3, x, tau, config.dt, substeps)
+        else:
+            for _ in range(substeps):
                 x = rk4_step(sim_model, x, tau, config.dt)
         bad = ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGED), axis=1)
         if np.any(bad | diverged):

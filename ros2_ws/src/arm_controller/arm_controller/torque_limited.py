@@ -47,7 +47,7 @@ from typing import Any, ClassVar
 import control
 import numpy as np
 import scipy.sparse as sp
-from arm_model import ArmModel, rigid, wrap_angle
+from arm_model import ArmModel, fast3, rigid, wrap_angle
 from numpy.typing import NDArray
 from scipy.sparse.linalg import spsolve
 
@@ -623,6 +623,7 @@ class TorqueLimitedController(Controller):
         super().__init__(model, params, torque_limits)
         self.setup = _setup_for(model, self.params, np.asarray(self.limits, dtype=float))
         self._tab = self.setup.tables()
+        self._terms = fast3.make_lai_terms(fast3.Coefficients3.from_model(model))
         self.reset()
 
     def reset(self) -> None:
@@ -667,10 +668,11 @@ class TorqueLimitedController(Controller):
         # Balance: enter when x^T P x <= roa, leave when > exit_factor roa; the exact value
         # only where the eigenvalue bounds cannot decide.
         sq = w1 * w1 + w2 * w2 + w3 * w3 + v1 * v1 + v2 * v2 + v3 * v3
-        if (mode == _BALANCE and tab.lam_max * sq > tab.exit_level
+        low, high = tab.lam_min * sq, tab.lam_max * sq
+        if (mode == _BALANCE and high > tab.exit_level
                 and _cost_to_go(tab.p_bal, e_up) > tab.exit_level):
             mode = _POSTURE
-        if tab.lam_min * sq <= tab.roa and _cost_to_go(tab.p_bal, e_up) <= tab.roa:
+        if low <= tab.roa and (high <= tab.roa or _cost_to_go(tab.p_bal, e_up) <= tab.roa):
             mode = _BALANCE
         h1 = h2 = h3 = 0.0
         if mode == _POSTURE:
@@ -727,8 +729,7 @@ class TorqueLimitedController(Controller):
         return c1, c3
 
     def _transition(self, t: float, prev: int, mode: int) -> None:
-        q1, q2, q3, v1, v2, v3 = self._x
-        energy = float(self.model.energy(np.array([q1, q2, q3]), np.array([v1, v2, v3])))
+        energy = self._terms(*self._x)[3]
         old = MODES[prev] if prev >= 0 else "start"
         self.transitions.append(Transition(t, old, MODES[mode], _WHY[mode],
                                            energy - self.model.upright_energy))
@@ -737,8 +738,7 @@ class TorqueLimitedController(Controller):
     def status(self) -> ControllerStatus:
         mode = MODES[self._mode] if self._mode >= 0 else "posture"
         last = self.transitions[-1] if self.transitions else None
-        x = self._x
-        energy = float(self.model.energy(np.array(x[:3]), np.array(x[3:])))
+        energy = self._terms(*self._x)[3]        # Lai 2011 eq. (2)
         return ControllerStatus(
             controller=self.name, mode=mode,
             last_transition=f"{last.from_mode}->{last.to_mode}" if last else "",

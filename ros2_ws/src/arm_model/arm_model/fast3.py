@@ -11,25 +11,41 @@ with phi = S q the absolute link angles, H_jk = a_jk cos(phi_j - phi_k),
 c_j = sum_k a_jk sin(phi_j - phi_k) dphi_k^2, P = sum_j beta_j cos phi_j (Lai 2011 eq. (3)),
 and (S^-T tau)_j = tau_j - tau_{j+1}. H is inverted by cofactors (it is SPD).
 
-The formulas are written once for any arithmetic type: Python floats with ``math`` (per-step
-loops: simulator node, headless episodes, controllers) and numpy arrays with ``np.cos`` /
-``np.sin`` (batches). Results agree with ``rigid`` to rounding (tested), not bit for bit.
+One source of truth, three bindings. The formulas are written once, below, as module-level
+functions of the coefficient tuple ``c`` and scalar arguments, calling ``cos`` / ``sin``:
+
+* compiled: with numba installed they are ``numba.njit`` functions (cached on disk), called
+  on Python floats (simulator node, headless episodes, controllers) at a fraction of a
+  microsecond, and used by the ``prange`` batch kernel :func:`rollout` (all cores);
+* Python floats: the same source with ``math.cos`` / ``math.sin`` (the fallback without
+  numba, and ``python_rk4`` for comparisons);
+* numpy arrays: the same source re-bound to ``np.cos`` / ``np.sin`` (batches without numba,
+  complex-step derivatives).
+
+Results of the three agree with ``rigid`` to rounding (tested), not bit for bit.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import types
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from . import _jit
+from ._jit import kernel, parallel_kernel, prange
 from ._typing import Array
 from .errors import ParameterError
 from .model import ArmModel
 
 # Scalars or numpy arrays: the formulas below are written once for both.
 Num = Any
+# The trigonometric functions of the formulas (re-bound for numpy arrays, see _bind).
+cos = math.cos
+sin = math.sin
 
 
 class Coefficients3(NamedTuple):
@@ -58,139 +74,250 @@ class Coefficients3(NamedTuple):
 
 
 Trig = Callable[[Num], Num]
+Coeffs = tuple[float, ...]
+
+
+# -- the equations (the only copy) -------------------------------------------------------
+@kernel
+def accelerations(c: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num,
+                  t2: Num, t3: Num) -> tuple[Num, Num, Num]:
+    """ddq = M^-1 (tau - C dq - G - F dq) for full joint torques: Lai 2011 eq. (1) solved
+    for ddq, in the absolute-angle form of the module docstring (Lai 2011 eq. (3))."""
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = c
+    q23 = q2 + q3
+    h12 = a12 * cos(q2)
+    h13 = a13 * cos(q23)
+    h23 = a23 * cos(q3)
+    s12 = a12 * sin(q2)      # a12 sin(phi2 - phi1)
+    s13 = a13 * sin(q23)     # a13 sin(phi3 - phi1)
+    s23 = a23 * sin(q3)      # a23 sin(phi3 - phi2)
+    w2 = v1 + v2
+    w3 = w2 + v3
+    u2 = t2 - f2 * v2
+    u3 = t3 - f3 * v3
+    w1s = v1 * v1
+    w2s = w2 * w2
+    w3s = w3 * w3
+    p2 = q1 + q2
+    # r = S^-T (tau - friction dq) - c - dP/dphi
+    r1 = t1 - f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+    r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+    r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p2 + q3)
+    # Cofactors of the symmetric H = [[a11 h12 h13] [h12 a22 h23] [h13 h23 a33]].
+    c11 = a22 * a33 - h23 * h23
+    c12 = h13 * h23 - h12 * a33
+    c13 = h12 * h23 - h13 * a22
+    c22 = a11 * a33 - h13 * h13
+    c23 = h12 * h13 - a11 * h23
+    c33 = a11 * a22 - h12 * h12
+    inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+    y1 = (c11 * r1 + c12 * r2 + c13 * r3) * inv
+    y2 = (c12 * r1 + c22 * r2 + c23 * r3) * inv
+    y3 = (c13 * r1 + c23 * r2 + c33 * r3) * inv
+    return y1, y2 - y1, y3 - y2
+
+
+@kernel
+def lai_terms(c: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: Num,
+              v3: Num) -> tuple[Num, Num, Num, Num]:
+    """(F3, A3, B3, E) for joint 2 passive: F3(x), A3(x), B3(x) of Lai 2011 eq. (6) (third
+    rows of M^-1(-C-G) and of M^-1[:, (1, 3)]) and E of Lai 2011 eq. (2).
+
+    Row 3 of M^-1 = S^-1 H^-1 S^-T is (row 3 - row 2 of H^-1) S^-T, so with the cofactors
+    c_jk of H: A3 = (c13 - c12) / det and B3 = (c33 - 2 c23 + c22) / det, which is
+    v^T H^-1 v > 0 for v = (0, -1, 1) (the paper's B3 > 0 argument below eq. (12)).
+    """
+    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = c
+    q23 = q2 + q3
+    p2 = q1 + q2
+    p3 = p2 + q3
+    h12 = a12 * cos(q2)
+    h13 = a13 * cos(q23)
+    h23 = a23 * cos(q3)
+    s12 = a12 * sin(q2)
+    s13 = a13 * sin(q23)
+    s23 = a23 * sin(q3)
+    w2 = v1 + v2
+    w3 = w2 + v3
+    w1s = v1 * v1
+    w2s = w2 * w2
+    w3s = w3 * w3
+    u2 = -f2 * v2
+    u3 = -f3 * v3
+    r1 = -f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
+    r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
+    r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p3)
+    c11 = a22 * a33 - h23 * h23
+    c12 = h13 * h23 - h12 * a33
+    c13 = h12 * h23 - h13 * a22
+    c22 = a11 * a33 - h13 * h13
+    c23 = h12 * h13 - a11 * h23
+    c33 = a11 * a22 - h12 * h12
+    inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
+    f3_ = ((c13 - c12) * r1 + (c23 - c22) * r2 + (c33 - c23) * r3) * inv
+    a3_ = (c13 - c12) * inv
+    b3_ = (c33 - 2.0 * c23 + c22) * inv
+    energy = (0.5 * (a11 * w1s + a22 * w2s + a33 * w3s)
+              + (h12 * w2 + h13 * w3) * v1 + h23 * w2 * w3
+              + b1 * cos(q1) + b2 * cos(p2) + b3 * cos(p3))
+    return f3_, a3_, b3_, energy
+
+
+@kernel
+def rk4(c: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num,
+        t3: Num, dt: float) -> tuple[Num, Num, Num, Num, Num, Num]:
+    """One classical RK4 step of :func:`accelerations` (Lai 2011 eq. (1)) with the torque
+    held over the step (ZOH), as ``arm_model.rk4_step``."""
+    h = 0.5 * dt
+    k1a, k1b, k1c = accelerations(c, q1, q2, q3, v1, v2, v3, t1, t2, t3)
+    m1 = v1 + h * k1a
+    m2 = v2 + h * k1b
+    m3 = v3 + h * k1c
+    k2a, k2b, k2c = accelerations(c, q1 + h * v1, q2 + h * v2, q3 + h * v3, m1, m2, m3,
+                                  t1, t2, t3)
+    n1 = v1 + h * k2a
+    n2 = v2 + h * k2b
+    n3 = v3 + h * k2c
+    k3a, k3b, k3c = accelerations(c, q1 + h * m1, q2 + h * m2, q3 + h * m3, n1, n2, n3,
+                                  t1, t2, t3)
+    o1 = v1 + dt * k3a
+    o2 = v2 + dt * k3b
+    o3 = v3 + dt * k3c
+    k4a, k4b, k4c = accelerations(c, q1 + dt * n1, q2 + dt * n2, q3 + dt * n3, o1, o2, o3,
+                                  t1, t2, t3)
+    s = dt / 6.0
+    return (q1 + s * (v1 + 2.0 * (m1 + n1) + o1), q2 + s * (v2 + 2.0 * (m2 + n2) + o2),
+            q3 + s * (v3 + 2.0 * (m3 + n3) + o3), v1 + s * (k1a + 2.0 * (k2a + k3a) + k4a),
+            v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
+
+
+def _rollout(c: Coeffs, x: Array, tau: Array, dt: float, steps: int, out: Array,
+             trajectory: Array) -> None:
+    """``steps`` RK4 steps of every row of x (B, 6) with its torque tau (B, 3) held; final
+    states into out (B, 6) and, if trajectory has shape (B, steps, 6), every state after
+    each step. The batch loop is a ``prange`` (spread over the cores when compiled with
+    ``parallel=True``)."""
+    record = trajectory.shape[1] == steps
+    for b in prange(x.shape[0]):
+        q1, q2, q3, v1, v2, v3 = x[b, 0], x[b, 1], x[b, 2], x[b, 3], x[b, 4], x[b, 5]
+        t1, t2, t3 = tau[b, 0], tau[b, 1], tau[b, 2]
+        for k in range(steps):
+            q1, q2, q3, v1, v2, v3 = rk4(c, q1, q2, q3, v1, v2, v3, t1, t2, t3, dt)
+            if record:
+                trajectory[b, k, 0] = q1
+                trajectory[b, k, 1] = q2
+                trajectory[b, k, 2] = q3
+                trajectory[b, k, 3] = v1
+                trajectory[b, k, 4] = v2
+                trajectory[b, k, 5] = v3
+        out[b, 0] = q1
+        out[b, 1] = q2
+        out[b, 2] = q3
+        out[b, 3] = v1
+        out[b, 4] = v2
+        out[b, 5] = v3
+
+
+_rollout_serial = kernel(_rollout)
+_rollout_parallel = parallel_kernel(_rollout)
+#: below this batch size the serial compiled kernel beats starting the thread pool
+PARALLEL_MIN_BATCH = 64
+
+
+# -- bindings ------------------------------------------------------------------------------
+def _bind(fn: Callable[..., Any], cos: Trig, sin: Trig, **calls: Callable[..., Any]
+          ) -> Callable[..., Any]:
+    """The Python source of ``fn`` with ``cos``, ``sin`` (and the kernels it calls) bound to
+    other functions: the same equations on another arithmetic (numpy arrays)."""
+    src = _jit.python_function(fn)
+    names = dict(src.__globals__)
+    names.update(cos=cos, sin=sin, **calls)
+    bound: Callable[..., Any] = types.FunctionType(src.__code__, names, src.__name__,
+                                                   src.__defaults__, src.__closure__)
+    return bound
+
+
+_NUMPY = {"accelerations": _bind(accelerations, np.cos, np.sin),
+          "lai_terms": _bind(lai_terms, np.cos, np.sin)}
+_NUMPY["rk4"] = _bind(rk4, np.cos, np.sin, accelerations=_NUMPY["accelerations"])
+_PYTHON = {"accelerations": _bind(accelerations, math.cos, math.sin),
+           "lai_terms": _bind(lai_terms, math.cos, math.sin)}
+_PYTHON["rk4"] = _bind(rk4, math.cos, math.sin, accelerations=_PYTHON["accelerations"])
+_COMPILED: dict[str, Callable[..., Any]] = {"accelerations": accelerations,
+                                            "lai_terms": lai_terms, "rk4": rk4}
+#: True when the float kernels and :func:`rollout` run compiled (numba)
+COMPILED = _jit.ENABLED
+
+
+def _kernel_for(name: str, cos: Trig, sin: Trig) -> Callable[..., Any]:
+    if cos is math.cos and sin is math.sin:
+        return _COMPILED[name]
+    if cos is np.cos and sin is np.sin:
+        return _NUMPY[name]
+    table: dict[str, Callable[..., Any]] = {}
+    table["accelerations"] = _bind(accelerations, cos, sin)
+    table["lai_terms"] = _bind(lai_terms, cos, sin)
+    table["rk4"] = _bind(rk4, cos, sin, accelerations=table["accelerations"])
+    return table[name]
 
 
 def make_accelerations(co: Coefficients3, cos: Trig = math.cos,
                        sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num]]:
-    """``acc(q1, q2, q3, v1, v2, v3, t1, t2, t3) -> ddq`` for full joint torques: Lai 2011
-    eq. (1) solved for ddq. Constants are bound as closure locals because this is the hot
-    path; pass ``np.cos, np.sin`` for arrays."""
-    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
-    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
-
-    def acc(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
-            cos: Trig = cos, sin: Trig = sin) -> tuple[Num, Num, Num]:
-        q23 = q2 + q3
-        h12 = a12 * cos(q2)
-        h13 = a13 * cos(q23)
-        h23 = a23 * cos(q3)
-        s12 = a12 * sin(q2)      # a12 sin(phi2 - phi1)
-        s13 = a13 * sin(q23)     # a13 sin(phi3 - phi1)
-        s23 = a23 * sin(q3)      # a23 sin(phi3 - phi2)
-        w2 = v1 + v2
-        w3 = w2 + v3
-        u2 = t2 - f2 * v2
-        u3 = t3 - f3 * v3
-        w1s = v1 * v1
-        w2s = w2 * w2
-        w3s = w3 * w3
-        p2 = q1 + q2
-        # r = S^-T (tau - friction dq) - c - dP/dphi
-        r1 = t1 - f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
-        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
-        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p2 + q3)
-        # Cofactors of the symmetric H = [[a11 h12 h13] [h12 a22 h23] [h13 h23 a33]].
-        c11 = a22a33 - h23 * h23
-        c12 = h13 * h23 - h12 * a33
-        c13 = h12 * h23 - h13 * a22
-        c22 = a11a33 - h13 * h13
-        c23 = h12 * h13 - a11 * h23
-        c33 = a11a22 - h12 * h12
-        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
-        y1 = (c11 * r1 + c12 * r2 + c13 * r3) * inv
-        y2 = (c12 * r1 + c22 * r2 + c23 * r3) * inv
-        y3 = (c13 * r1 + c23 * r2 + c33 * r3) * inv
-        return y1, y2 - y1, y3 - y2
-
-    return acc
+    """``acc(q1, q2, q3, v1, v2, v3, t1, t2, t3) -> ddq`` (:func:`accelerations`, Lai 2011
+    eq. (1)) bound to ``co``: compiled on floats by default; pass ``np.cos, np.sin`` for
+    arrays."""
+    return functools.partial(_kernel_for("accelerations", cos, sin), tuple(co))
 
 
 def make_lai_terms(co: Coefficients3, cos: Trig = math.cos,
                    sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num]]:
-    """``terms(q1, q2, q3, v1, v2, v3) -> (F3, A3, B3, E)`` for joint 2 passive.
-
-    F3(x), A3(x), B3(x) are Lai 2011 eq. (6) (third rows of M^-1(-C-G) and of M^-1[:, (1, 3)]),
-    E is eq. (2). Row 3 of M^-1 = S^-1 H^-1 S^-T is (row 3 - row 2 of H^-1) S^-T, so with the
-    cofactors c_jk of H: A3 = (c13 - c12) / det and B3 = (c33 - 2 c23 + c22) / det, which is
-    v^T H^-1 v > 0 for v = (0, -1, 1) (the paper's B3 > 0 argument below eq. (12)).
-    """
-    a11, a22, a33, a12, a13, a23, b1, b2, b3, f1, f2, f3 = co
-    a22a33, a11a33, a11a22 = a22 * a33, a11 * a33, a11 * a22
-
-    def terms(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, cos: Trig = cos,
-              sin: Trig = sin) -> tuple[Num, Num, Num, Num]:
-        q23 = q2 + q3
-        p2 = q1 + q2
-        p3 = p2 + q3
-        h12 = a12 * cos(q2)
-        h13 = a13 * cos(q23)
-        h23 = a23 * cos(q3)
-        s12 = a12 * sin(q2)
-        s13 = a13 * sin(q23)
-        s23 = a23 * sin(q3)
-        w2 = v1 + v2
-        w3 = w2 + v3
-        w1s = v1 * v1
-        w2s = w2 * w2
-        w3s = w3 * w3
-        u2 = -f2 * v2
-        u3 = -f3 * v3
-        r1 = -f1 * v1 - u2 + s12 * w2s + s13 * w3s + b1 * sin(q1)
-        r2 = u2 - u3 - s12 * w1s + s23 * w3s + b2 * sin(p2)
-        r3 = u3 - s13 * w1s - s23 * w2s + b3 * sin(p3)
-        c11 = a22a33 - h23 * h23
-        c12 = h13 * h23 - h12 * a33
-        c13 = h12 * h23 - h13 * a22
-        c22 = a11a33 - h13 * h13
-        c23 = h12 * h13 - a11 * h23
-        c33 = a11a22 - h12 * h12
-        inv = 1.0 / (a11 * c11 + h12 * c12 + h13 * c13)
-        f3_ = ((c13 - c12) * r1 + (c23 - c22) * r2 + (c33 - c23) * r3) * inv
-        a3_ = (c13 - c12) * inv
-        b3_ = (c33 - 2.0 * c23 + c22) * inv
-        energy = (0.5 * (a11 * w1s + a22 * w2s + a33 * w3s)
-                  + (h12 * w2 + h13 * w3) * v1 + h23 * w2 * w3
-                  + b1 * cos(q1) + b2 * cos(p2) + b3 * cos(p3))
-        return f3_, a3_, b3_, energy
-
-    return terms
+    """``terms(q1, q2, q3, v1, v2, v3) -> (F3, A3, B3, E)`` (:func:`lai_terms`, Lai 2011
+    eqs. (2), (6)) bound to ``co``; pass ``np.cos, np.sin`` for arrays."""
+    return functools.partial(_kernel_for("lai_terms", cos, sin), tuple(co))
 
 
 def make_rk4(co: Coefficients3, cos: Trig = math.cos,
              sin: Trig = math.sin) -> Callable[..., tuple[Num, Num, Num, Num, Num, Num]]:
-    """``step(q1, q2, q3, v1, v2, v3, t1, t2, t3, dt) -> x_next``: one classical RK4 step with
-    the torque held over the step (ZOH), as ``arm_model.rk4_step``. Floats by default; pass
-    ``np.cos, np.sin`` for (B,) arrays (identical arithmetic, so both agree to rounding)."""
-    acc = make_accelerations(co, cos, sin)
+    """``step(q1, q2, q3, v1, v2, v3, t1, t2, t3, dt) -> x_next``: one RK4 step with ZOH
+    (:func:`rk4`) bound to ``co``. Floats by default (compiled when numba is there); pass
+    ``np.cos, np.sin`` for (B,) arrays (identical arithmetic, so all agree to rounding)."""
+    return functools.partial(_kernel_for("rk4", cos, sin), tuple(co))
 
-    def step(q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num, t1: Num, t2: Num, t3: Num,
-             dt: float) -> tuple[Num, Num, Num, Num, Num, Num]:
-        h = 0.5 * dt
-        k1a, k1b, k1c = acc(q1, q2, q3, v1, v2, v3, t1, t2, t3)
-        m1 = v1 + h * k1a
-        m2 = v2 + h * k1b
-        m3 = v3 + h * k1c
-        k2a, k2b, k2c = acc(q1 + h * v1, q2 + h * v2, q3 + h * v3, m1, m2, m3, t1, t2, t3)
-        n1 = v1 + h * k2a
-        n2 = v2 + h * k2b
-        n3 = v3 + h * k2c
-        k3a, k3b, k3c = acc(q1 + h * m1, q2 + h * m2, q3 + h * m3, n1, n2, n3, t1, t2, t3)
-        o1 = v1 + dt * k3a
-        o2 = v2 + dt * k3b
-        o3 = v3 + dt * k3c
-        k4a, k4b, k4c = acc(q1 + dt * n1, q2 + dt * n2, q3 + dt * n3, o1, o2, o3, t1, t2, t3)
-        s = dt / 6.0
-        return (q1 + s * (v1 + 2.0 * (m1 + n1) + o1), q2 + s * (v2 + 2.0 * (m2 + n2) + o2),
-                q3 + s * (v3 + 2.0 * (m3 + n3) + o3), v1 + s * (k1a + 2.0 * (k2a + k3a) + k4a),
-                v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
 
-    return step
+def python_rk4(co: Coefficients3) -> Callable[..., tuple[float, ...]]:
+    """:func:`make_rk4` on floats in plain Python (never compiled): the fallback path."""
+    return functools.partial(_PYTHON["rk4"], tuple(co))
+
+
+def rollout(co: Coefficients3, x: Array, tau: Array, dt: float, steps: int = 1,
+            trajectory: bool = False) -> Array:
+    """``steps`` RK4 steps (ZOH) of a batch: x (B, 6), tau (B, 3) full torques held.
+
+    Returns the final states (B, 6), or with ``trajectory`` every state after each step
+    (B, steps, 6). Compiled and spread over the cores (``prange``) when numba is there,
+    the numpy binding of the same equations otherwise. Inputs are not validated here (the
+    callers do: ``arm_model.rk4_step``, the sweep)."""
+    xs = np.ascontiguousarray(x, dtype=np.float64)
+    ts = np.ascontiguousarray(tau, dtype=np.float64)
+    out = np.empty_like(xs)
+    traj = np.empty((xs.shape[0], steps if trajectory else 0, 6))
+    compiled = _rollout_parallel if xs.shape[0] >= PARALLEL_MIN_BATCH else _rollout_serial
+    if COMPILED and compiled is not None:
+        compiled(tuple(co), xs, ts, dt, steps, out, traj)
+    else:
+        step = _NUMPY["rk4"]
+        state = tuple(xs.T)
+        for k in range(steps):
+            state = step(tuple(co), *state, *ts.T, dt)
+            if trajectory:
+                traj[:, k] = np.stack(state, axis=-1)
+        out = np.stack(state, axis=-1)
+    return traj if trajectory else out
 
 
 def rk4_step_batch(co: Coefficients3, x: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
     """RK4 step with ZOH for a batch: x (B, 6), tau (B, 3) full torques -> (B, 6)."""
-    step = make_rk4(co, np.cos, np.sin)
-    return np.stack(step(*x.T, *tau.T, dt), axis=-1)
+    return rollout(co, x, tau, dt, 1)
 
 
 State = tuple[float, float, float, float, float, float]

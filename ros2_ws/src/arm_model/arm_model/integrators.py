@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
-from . import rigid
+from . import fast3, rigid
 from ._typing import Array
 from .fast3 import Chain3
 from .model import ArmModel, as_state
@@ -58,12 +58,21 @@ def _chain3(model: ArmModel) -> Chain3:
 def rk4_step(model: ArmModel, x: ArrayLike, tau: ArrayLike, dt: float) -> Array:
     """One classical RK4 step of length dt with tau held constant over the step (ZOH).
 
-    x: (..., 2N) state; tau: (..., N) full torque (0 on passive joints). Batched.
+    x: (..., 2N) state; tau: (..., N) full torque (0 on passive joints). Batched. Three-link
+    chains run the compiled kernel ``fast3.rollout`` when numba is installed (same equations,
+    results equal to rounding), otherwise the numpy path below.
     """
     xs = as_state(x, 2 * model.n, "x")
     t = model.check_torque(tau)
     if not dt > 0 or not np.isfinite(dt):
         raise ValueError(f"dt must be a finite positive step in s (got {dt})")
+    if model.n == 3 and fast3.COMPILED and xs.dtype == np.float64 and t.dtype == np.float64:
+        # The compiled kernel of the same equations (fast3.rk4), batch spread over the cores.
+        shape = np.broadcast_shapes(xs.shape[:-1], t.shape[:-1])
+        flat = np.broadcast_to(xs, (*shape, 6)).reshape(-1, 6)
+        torque = np.broadcast_to(t, (*shape, 3)).reshape(-1, 3)
+        out = fast3.rollout(_chain3(model).coefficients, flat, torque, dt, 1)
+        return out.reshape(*shape, 6)
     k1 = state_derivative(model, xs, t)
     k2 = state_derivative(model, xs + 0.5 * dt * k1, t)
     k3 = state_derivative(model, xs + 0.5 * dt * k2, t)
