@@ -15,9 +15,12 @@ Switching policies:
 
 * ``paper``: the region is re-evaluated at every control step, exactly as printed (so the
   pumping mode is left as soon as |x6| > rho2 again).
-* ``latched``: hysteresis. Once pumping, stay pumping until the balance region is entered; once
-  balancing, stay until the state leaves the safety region (every absolute angle within
-  ``safety_angle`` of the upright and |E - E0| <= ``safety_energy``), then fall back to swing-up.
+* ``latched``: hysteresis, the paper's structure without its sampled-time chattering. Once
+  pumping, stay pumping until the balance region (8) is entered; once balancing, stay balancing
+  (Lai 2011 section 2 has no transition out of Sigma2 back to Sigma1: the LQR (24) is the last
+  phase). Optional, NOT in the paper: a safety exit back to swing-up when the state leaves the
+  "safety region" (an absolute angle farther than ``safety_angle`` from the upright, or
+  |E - E0| > ``safety_energy``). Both default to inf, i.e. no exit.
 
 Deviations, both identical to the printed law wherever the printed law is well defined:
 x3 in eq. (13) and V1 is q3 wrapped to (-pi, pi] (the region (10) measures it modulo 2 pi), and
@@ -134,7 +137,7 @@ class _LaiSetup:
         self.regions = RegionParameters(
             *(_positive_number(params, key) for key in
               ("lambda1", "lambda2", "lambda3", "lambda4", "rho1", "rho2")))
-        self.safety_angle = _positive_number(params, "safety_angle")
+        self.safety_angle = _positive_number(params, "safety_angle", allow_inf=True)
         self.safety_energy = _positive_number(params, "safety_energy", allow_inf=True)
         policy = params["policy"]
         if policy not in POLICIES:
@@ -161,15 +164,17 @@ class Lai2011Controller(Controller):
     rho1, rho2        pumping region (10) (rad, rad/s), > 0
     Q, R              LQR weights of eq. (22): None = I6, I2; a scalar, a diagonal or a matrix
     policy            "paper" (re-evaluate every step) or "latched" (hysteresis)
-    safety_angle      latched: leave balance when an absolute angle is farther from upright (rad)
-    safety_energy     latched: ... or when |E - E0| exceeds this (J; inf disables)
+    safety_angle      latched, opt-in, NOT in Lai 2011: leave balance when an absolute angle is
+                      farther than this from the upright (rad, > 0; default inf = never)
+    safety_energy     latched, opt-in, NOT in Lai 2011: ... or when |E - E0| exceeds this
+                      (J, > 0; default inf = never)
     """
 
     defaults: ClassVar[Mapping[str, Any]] = {
         "eta1": 0.058, "eta2": 5.0,
         "lambda1": _PI / 6, "lambda2": _PI / 6, "lambda3": _PI / 6, "lambda4": 0.5,
         "rho1": 1e-4, "rho2": 1e-6, "Q": None, "R": None, "policy": "paper",
-        "safety_angle": _PI / 3, "safety_energy": math.inf,
+        "safety_angle": math.inf, "safety_energy": math.inf,
     }
 
     def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,
@@ -232,8 +237,11 @@ class Lai2011Controller(Controller):
         if paper:
             new = BALANCE if in_balance else (PUMPING if in_pumping else POSTURE)
         elif mode == BALANCE:
-            safe = (-safety_energy <= err <= safety_energy
-                    and max(_distances(q1, q2, q3)) <= safety_angle)
+            # latched: Sigma2 is kept (the paper has no exit); the opt-in safety exit only
+            # when a finite safety_angle / safety_energy was given.
+            safe = (safety_angle == math.inf and safety_energy == math.inf) or (
+                -safety_energy <= err <= safety_energy
+                and max(_distances(q1, q2, q3)) <= safety_angle)
             new = BALANCE if safe else (PUMPING if in_pumping else POSTURE)
         elif in_balance:
             new = BALANCE

@@ -5,7 +5,11 @@ with the printed eta1 = 0.058 the posture condition (10) cannot hold before ~143
 continuous time (V1(t) >= V1(0) exp(-2 eta1 t)), and with the printed switching the pumping
 mode is left one step after it is entered, so from x0 the `paper` controller does not reach the
 balance region within the paper's 25 s. The balance-and-stay property is asserted where the
-law does produce it: the LQR from near the upright, and the `latched` policy with eta1 = 0.58.
+law does produce it: the LQR from near the upright, the `latched` policy with eta1 = 0.58, and
+(issue 15) the `latched` policy with the printed gains, unlimited: the paper's structure keeps
+the LQR once Sigma2 is entered, and from the state in which the pumping hands over the LQR
+converges although the arm swings past pi/3, where the former default safety exit (not in the
+paper, now opt-in) aborted the catch.
 """
 
 from __future__ import annotations
@@ -14,13 +18,16 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import ControllerError, make_controller
+from arm_controller.base import ControllerError, make_batch_law, make_controller
 from arm_controller.episode import EpisodeConfig, simulate
 from arm_controller.lai2011 import Lai2011Controller
-from arm_controller.regions import RegionParameters, in_balance_region
+from arm_controller.regions import RegionParameters, absolute_angle_distances, in_balance_region
 from arm_model import ArmModel
+from scipy.integrate import solve_ivp
 
 X0 = [math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0]
+#: Issue 15: the state (raw angles, 4 digits) in which the latched run from X0 enters Sigma2.
+SIGMA2_ENTRY = [-5.7612, -12.7994, -0.4582, -1.9585, 0.5714, -0.1322]
 PAPER_F = np.array([[-5.928, 36.918, 13.816, 0.772, 4.242, 2.771],
                     [130.093, 105.894, 27.718, 35.949, 21.376, 7.702]])
 
@@ -145,6 +152,90 @@ def test_latched_with_larger_eta1_balances_and_stays(table1: ArmModel) -> None:
     assert held.any() and np.abs(x[held]).max() < 1e-3
 
 
+def test_lqr_alone_converges_from_the_sigma2_entry_state(table1: ArmModel) -> None:
+    """Issue 15, independent of the state machine and of the episode harness: the balance law
+    u = -K x (Lai 2011 eq. (24), angles wrapped) in continuous time (scipy DOP853 on the
+    model's forward dynamics, no sampling) from the state in which the latched run enters
+    Sigma2. It converges to |x| < 1e-6 within 20 s, although the absolute angles swing past
+    pi/3 on the way (where the former safety exit left balance)."""
+    gain = Lai2011Controller(table1).gain
+    active = table1.active_index
+
+    def closed_loop(_t: float, x: np.ndarray) -> np.ndarray:
+        u = -gain @ wrapped(x)
+        tau = np.zeros(3)
+        tau[active] = u
+        return np.concatenate([x[3:], table1.forward_dynamics(x[:3], x[3:], tau)])
+
+    sol = solve_ivp(closed_loop, (0.0, 20.0), SIGMA2_ENTRY, method="DOP853", rtol=1e-10,
+                    atol=1e-12, dense_output=True)
+    assert sol.success
+    t = np.linspace(0.0, 20.0, 4001)
+    x = sol.sol(t).T
+    assert np.abs(wrapped(x[-1])).max() < 1e-6
+    assert absolute_angle_distances(x[:, :3]).max() > math.pi / 3
+
+
+def test_balance_mode_keeps_the_arm_from_the_sigma2_entry_state(table1: ArmModel) -> None:
+    """Issue 15 through the controller and the sampled plant (RK4, ZOH, 1 kHz, unlimited):
+    from the Sigma2 entry state the latched controller is in balance from the first step,
+    never leaves it, and converges to |x| < 1e-6 within 20 s; the paper-free safety exit at
+    pi/3, opted in, drops the same catch."""
+    ctrl = make_controller("lai2011", table1, {"policy": "latched"})
+    result = simulate(table1, ctrl, SIGMA2_ENTRY, EpisodeConfig(duration=20.0))
+    assert [t.to_mode for t in ctrl.transitions] == ["balance"]
+    assert {s.mode for s in result.statuses} == {"balance"}
+    x = wrapped(np.concatenate([result.q, result.dq], axis=1))
+    assert np.abs(x[-1]).max() < 1e-6
+    assert absolute_angle_distances(result.q).max() > math.pi / 3
+    energy = table1.energy(result.q[-1], result.dq[-1]) - table1.upright_energy
+    assert abs(energy) < 1e-9
+    exit_ctrl = make_controller("lai2011", table1,
+                                {"policy": "latched", "safety_angle": math.pi / 3})
+    simulate(table1, exit_ctrl, SIGMA2_ENTRY, EpisodeConfig(duration=2.0))
+    assert [t.to_mode for t in exit_ctrl.transitions][:2] == ["balance", "posture"]
+    assert "safety" in exit_ctrl.transitions[1].condition
+
+
+def test_latched_episode_from_x0_balances_with_printed_gains(table1: ArmModel) -> None:
+    """Issue 15: the printed gains (eta1 = 0.058, eta2 = 5), unlimited torque, latched
+    switching: posture, pumping, balance, and the balance mode is kept to the end, where the
+    arm is upright at rest (|x| < 1e-6, E = E0)."""
+    ctrl = make_controller("lai2011", table1, {"policy": "latched"})
+    result = simulate(table1, ctrl, X0, EpisodeConfig(duration=100.0, record_every=10))
+    assert [t.to_mode for t in ctrl.transitions] == ["posture", "pumping", "balance"]
+    t_balance = ctrl.transitions[-1].time
+    x = wrapped(np.concatenate([result.q, result.dq], axis=1))
+    assert np.abs(x[-1]).max() < 1e-6
+    energy = table1.energy(result.q[-1], result.dq[-1]) - table1.upright_energy
+    assert abs(energy) < 1e-9
+    assert in_balance_region(result.q[-1], energy, RegionParameters())
+    balancing = result.t >= t_balance
+    assert absolute_angle_distances(result.q[balancing]).max() > math.pi / 3
+    assert {s.mode for s in result.statuses if s.t_ns * 1e-9 > t_balance} == {"balance"}
+
+
+def test_latched_keeps_balance_by_default_scalar_and_batch(table1: ArmModel) -> None:
+    """Default safety_angle = safety_energy = inf: no exit from balance, however far the
+    state goes (the scalar law and the vectorized law of sweeps agree)."""
+    far = [np.array([0.9, 0.0, 0.0]), np.array([3.0, 1.0, -2.0])]
+    ctrl = make_controller("lai2011", table1, {"policy": "latched"})
+    zero = np.zeros(3)
+    ctrl.compute(0.0, zero, zero)
+    for i, q in enumerate(far):
+        ctrl.compute(0.001 * (i + 1), q, np.array([5.0, -5.0, 5.0]))
+        assert ctrl.status().mode == "balance"
+    law = make_batch_law("lai2011", table1, 1, {"policy": "latched"})
+    law.compute(0.0, zero[None], zero[None])
+    for i, q in enumerate(far):
+        law.compute(0.001 * (i + 1), q[None], np.array([[5.0, -5.0, 5.0]]))
+        assert law.mode_of("balance").all()
+    batch = make_batch_law("lai2011", table1, 1, {"policy": "latched", "safety_angle": 0.8})
+    batch.compute(0.0, zero[None], zero[None])
+    batch.compute(0.001, far[0][None], zero[None])
+    assert batch.mode_of("pumping").all()            # opt-in exit; q3 = dq3 = 0 is Sigma12
+
+
 def test_paper_policy_leaves_pumping_when_eq10_fails(table1: ArmModel) -> None:
     ctrl = make_controller("lai2011", table1)
     ctrl.compute(0.0, np.array([math.pi, 0, 0]), np.array([0.5, 0, 0]))
@@ -186,6 +277,8 @@ def test_saturation_limits_and_counts(table1: ArmModel) -> None:
     ({"lambda4": -0.5}, "lambda4"), ({"rho2": 0.0}, "rho2"), ({"eta1": float("nan")}, "eta1"),
     ({"eta1": "fast"}, "eta1"), ({"policy": "greedy"}, "policy"), ({"Q": [1, 2]}, "Q"),
     ({"R": [[1, 0], [0, -1]]}, "R"), ({"gamma": 1.0}, "gamma"),
+    ({"safety_angle": 0.0}, "safety_angle"), ({"safety_angle": float("nan")}, "safety_angle"),
+    ({"safety_angle": "wide"}, "safety_angle"), ({"safety_energy": -1.0}, "safety_energy"),
 ])
 def test_bad_parameters_name_the_field(table1: ArmModel, params: dict[str, object],
                                        field: str) -> None:
