@@ -6,16 +6,17 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["config/*.xml", "py.typed"]},
+    package_data={package_name: ["py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "pyyaml", "rosbags", "numpy", "cyclonedds"],
+    install_requires=["setuptools", "pyyaml", "rosbags", "numpy"],
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",
-    description="rclpy seam, embedded Cyclone DDS runtime, interface types, bags, armctl",
+    description="What the ROS 2 wheels lack, on rclpy and rosbags: rosbag2 tools, YAML <-> "
+    "message, type lookup, the launcher and armctl (ros2-style verbs)",
     license="Apache-2.0",
     entry_points={
         "console_scripts": ["armctl = arm_tools.cli:main"],

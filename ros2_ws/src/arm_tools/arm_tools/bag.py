@@ -6,16 +6,18 @@ Writing::
 
     with BagWriter("out/episode_bag") as bag:            # MCAP; storage="sqlite3" on request
         bag.add_topic("/joint_states", "sensor_msgs/msg/JointState")   # default QoS, or qos=...
-        bag.write("/joint_states", t_ns, msg)             # a message object, or CDR bytes
+        bag.write("/joint_states", t_ns, msg)             # an rclpy message, or CDR bytes
+        bag.flush()                                       # on disk now (also every second)
 
-``msg`` may be an ``arm_tools`` message (``rclpy_api.get_message``), a real rclpy message
-(serialized with ``rclpy.serialization``), or already-serialized CDR bytes. Each topic is stored
-with its message definition (``ros2msg``), RIHS01 type hash and offered QoS profile(s)
-(metadata version 9), so ``ros2 bag info``/``play`` and Foxglove open it. Chunks are flushed to
-disk at least every ``flush_period_s`` (1 s) of wall time: if the process dies, what was written
-up to the last flush is in complete MCAP chunks, and ``arm_tools.bag_recover.recover``
-(``armctl bag recover``) copies it into a complete bag; ``close()`` (or leaving the ``with``
-block) writes index, footer and ``metadata.yaml``.
+``msg`` may be an rclpy message (serialized with ``rclpy.serialization``), a rosbags message
+(serialized with ``arm_tools.interfaces.typestore()``), or already-serialized CDR bytes.
+``qos`` is an ``rclpy.qos.QoSProfile`` or a list of them (the publishers' offered profiles).
+Each topic is stored with its message definition (``ros2msg``), RIHS01 type hash and offered
+QoS profile(s) (metadata version 9), so ``ros2 bag info``/``play`` and Foxglove open it.
+Chunks are flushed to disk at least every ``flush_period_s`` (1 s) of wall time: if the process
+dies, what was written up to the last flush is in complete MCAP chunks, and
+``arm_tools.bag_recover.recover`` (``armctl bag recover``) copies it into a complete bag;
+``close()`` (or leaving the ``with`` block) writes index, footer and ``metadata.yaml``.
 
 Reading::
 
@@ -25,8 +27,10 @@ Reading::
         bag.topics()                                      # {name: TopicInfo(type, count, qos)}
         for topic, t_ns, data in bag.raw_messages(["/joint_states"]):
             ...
-        for topic, t_ns, msg in bag.messages():           # decoded arm_tools messages
+        for topic, t_ns, msg in bag.messages():           # decoded into rclpy messages
             ...
+
+QoS: ``to_bag_qos(QoSProfile) -> rosbags Qos`` and ``from_bag_qos(Qos) -> QoSProfile``.
 """
 
 from __future__ import annotations
@@ -38,6 +42,14 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from rclpy.duration import Duration
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -46,66 +58,79 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 
 from arm_tools import interfaces
-from arm_tools.embedded.messages import deserialize, normalize_type_name, serialize
-from arm_tools.embedded.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    LivelinessPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
-from arm_tools.errors import UnknownTypeError
+from arm_tools.errors import BagError, UnknownTypeError
+from arm_tools.message_types import get_message, is_message, normalize_type_name
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
-DEFAULT_QOS = QoSProfile(depth=10)
+DEFAULT_QOS = QoSProfile(depth=10)  # reliable, volatile, keep last 10: rclpy's default
+# rmw's "infinite" duration as rosbag2 writes it (sec, nsec of INT64_MAX nanoseconds).
+_INFINITE_NS = 2**63 - 1
+
+
+def _bag_time(d: Duration) -> QosTime:
+    ns = d.nanoseconds
+    if ns <= 0:
+        return QosTime(0, 0)  # rmw default
+    sec, nsec = divmod(min(ns, _INFINITE_NS), 1_000_000_000)
+    return QosTime(sec, nsec)
+
+
+def _duration(t: QosTime) -> Duration:
+    ns = t.sec * 1_000_000_000 + t.nsec
+    return Duration(nanoseconds=min(ns, _INFINITE_NS))
 
 
 def to_bag_qos(profile: QoSProfile) -> Qos:
-    """rosbags' QoS record of a profile (durations 0 = rmw default)."""
-
-    def t(d: Any) -> QosTime:
-        sec, nsec = divmod(max(0, d.nanoseconds), 1_000_000_000)
-        return QosTime(sec, nsec)
-
+    """rosbags' QoS record of an rclpy profile (policy values are rmw's in both)."""
     return Qos(
         QosHistory(int(profile.history)),
-        profile.depth,
+        int(profile.depth),
         QosReliability(int(profile.reliability)),
         QosDurability(int(profile.durability)),
-        t(profile.deadline),
-        t(profile.lifespan),
+        _bag_time(profile.deadline),
+        _bag_time(profile.lifespan),
         QosLiveliness(int(profile.liveliness)),
-        t(profile.liveliness_lease_duration),
-        profile.avoid_ros_namespace_conventions,
+        _bag_time(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
     )
 
 
 def from_bag_qos(qos: Qos) -> QoSProfile:
-    """The QoSProfile a recorded offered profile describes."""
+    """The rclpy QoSProfile a recorded offered profile describes."""
     history = HistoryPolicy(qos.history.value)
+    depth = max(1, qos.depth) if history == HistoryPolicy.KEEP_LAST else qos.depth
+    liveliness = qos.liveliness.value
     return QoSProfile(
         history=history,
-        depth=max(1, qos.depth) if history == HistoryPolicy.KEEP_LAST else qos.depth,
+        depth=depth,
         reliability=ReliabilityPolicy(qos.reliability.value),
         durability=DurabilityPolicy(qos.durability.value),
-        liveliness=LivelinessPolicy(qos.liveliness.value),
+        deadline=_duration(qos.deadline),
+        lifespan=_duration(qos.lifespan),
+        # rosbags knows MANUAL_BY_NODE (2), which rclpy no longer has.
+        liveliness=LivelinessPolicy(liveliness) if liveliness != 2 else LivelinessPolicy.AUTOMATIC,
+        liveliness_lease_duration=_duration(qos.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
     )
 
 
 def _serialize_any(msg: Any) -> bytes:
     if isinstance(msg, bytes | bytearray | memoryview):
         return bytes(msg)
-    if getattr(msg, "_type_name", None):
-        return serialize(msg)
-    try:  # a real rclpy message
+    if is_message(msg):
         from rclpy.serialization import serialize_message
 
         return bytes(serialize_message(msg))
-    except ImportError as exc:
-        raise TypeError(f"cannot serialize {type(msg).__name__} for a bag") from exc
+    msgtype = getattr(msg, "__msgtype__", None)
+    if msgtype:  # a rosbags message
+        return bytes(interfaces.typestore().serialize_cdr(msg, msgtype))
+    raise TypeError(
+        f"cannot write a {type(msg).__name__} to a bag: give an rclpy message, a rosbags "
+        "message or CDR bytes"
+    )
 
 
 class BagWriter:
@@ -134,15 +159,19 @@ class BagWriter:
         qos: QoSProfile | Sequence[QoSProfile] | None = None,
     ) -> None:
         """Declare a topic (once) with its type and the QoS profile(s) it was offered with."""
-        if name in self._connections:
-            if self._types[name] != normalize_type_name(type_name):
-                raise ValueError(f"topic {name} already added with type {self._types[name]}")
-            return
         type_name = normalize_type_name(type_name)
+        if name in self._connections:
+            if self._types[name] != type_name:
+                raise BagError(f"topic {name} already added with type {self._types[name]}")
+            return
         store = interfaces.typestore()
-        if type_name not in store.fielddefs:
-            raise UnknownTypeError(f"unknown message type {type_name!r}")
+        try:
+            interfaces.ensure_message(store, type_name)
+        except UnknownTypeError as exc:
+            raise UnknownTypeError(f"cannot add {name} to the bag: {exc}") from exc
         profiles = [DEFAULT_QOS] if qos is None else [qos] if isinstance(qos, QoSProfile) else qos
+        if not profiles:
+            profiles = [DEFAULT_QOS]
         self._connections[name] = self._writer.add_connection(
             name,
             type_name,
@@ -181,6 +210,7 @@ class BagWriter:
             self.flush()
 
     def close(self) -> None:
+        """Write index, footer and ``metadata.yaml`` (idempotent)."""
         if not self._closed:
             self._closed = True
             self._writer.close()
@@ -215,9 +245,15 @@ class BagReader:
         if not self.path.exists():
             raise FileNotFoundError(f"no bag at {str(self.path)!r}")
         self._reader = Reader(self.path)
-        self._reader.open()
+        try:
+            self._reader.open()
+        except ReaderError as exc:
+            hint = "" if (self.path / "metadata.yaml").exists() or not self.path.is_dir() else (
+                " (no metadata.yaml: if its recorder crashed, try 'armctl bag recover')")
+            raise BagError(f"cannot read the bag at {str(self.path)!r}: {exc}{hint}") from exc
 
     def topics(self) -> dict[str, TopicInfo]:
+        """Every topic with its type, message count and offered QoS profiles."""
         out: dict[str, TopicInfo] = {}
         for conn in self._reader.connections:
             profiles = [from_bag_qos(q) for q in getattr(conn.ext, "offered_qos_profiles", [])]
@@ -251,10 +287,12 @@ class BagReader:
             yield conn.topic, int(t_ns), bytes(data)
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any]]:
-        """``(topic, t_ns, message)`` decoded into arm_tools message classes."""
-        types = {c.topic: c.msgtype for c in self._reader.connections}
+        """``(topic, t_ns, message)`` decoded into rclpy messages (their packages installed)."""
+        from rclpy.serialization import deserialize_message
+
+        classes = {c.topic: get_message(c.msgtype) for c in self._reader.connections}
         for topic, t_ns, data in self.raw_messages(topics):
-            yield topic, t_ns, deserialize(data, types[topic])
+            yield topic, t_ns, deserialize_message(data, classes[topic])
 
     def close(self) -> None:
         self._reader.close()

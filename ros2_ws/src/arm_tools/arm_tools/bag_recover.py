@@ -4,7 +4,11 @@
 ``metadata.yaml`` only on close, so after a crash readers refuse the file. ``recover`` scans the
 records that made it to disk (MCAP spec: magic, then ``opcode u8, length u64, body`` records;
 schemas, channels and messages inside uncompressed chunks) and writes them to a new, complete
-bag. ``armctl bag recover SRC -o DST`` runs it.
+bag. ``armctl bag recover SRC -o DST`` runs it::
+
+    from arm_tools.bag_recover import recover
+
+    count = recover("crashed_bag", "rescued_bag")      # messages copied; storage="sqlite3" too
 """
 
 from __future__ import annotations
@@ -15,14 +19,10 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from arm_tools.bag import BagWriter
-from arm_tools.embedded.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
+from arm_tools.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x03, 0x04, 0x05, 0x06
@@ -69,7 +69,7 @@ def _chunk_records(body: bytes) -> Iterator[tuple[int, bytes]]:
     compression = cur.string()
     size = cur.take("Q")
     if compression:
-        raise ValueError(f"compressed chunks ({compression}) are not supported by recover")
+        raise BagError(f"compressed chunks ({compression}) are not supported by recover")
     yield from _records(body[cur.pos : cur.pos + size])
 
 
@@ -130,7 +130,7 @@ def recover(src: str | Path, dst: str | Path, storage: str = "mcap") -> int:
         for path in files:
             data = path.read_bytes()
             if not data.startswith(MAGIC):
-                raise ValueError(f"{path} is not an MCAP file")
+                raise BagError(f"{path} is not an MCAP file")
             for opcode, body in _records(data[len(MAGIC) :]):
                 if opcode == OP_CHUNK:
                     for inner_op, inner in _chunk_records(body):

@@ -9,23 +9,30 @@ The named callable receives the ``argparse`` sub-parsers object and adds its par
 package adds a target with an entry point in ``armctl.reproducers`` naming a callable
 ``(out_dir: pathlib.Path) -> int``.
 
-Bad input is reported as ``armctl: error: ...`` with exit code 2: every validation error in
-the project is a ``ValueError`` (or ``TypeError``) subclass that names the field and range.
+Exit codes: bad input is ``armctl: error: ...`` with exit code 2 (every validation error in
+the project is a ``ValueError``/``TypeError`` subclass that names the field and its range); a
+node, service or topic that is not there is ``armctl: ...`` with exit code 1
+(``arm_tools.errors.GraphLookupError``); SIGINT or SIGTERM end any verb with exit code 0 and no
+traceback (the graph verbs stop between callbacks, see ``arm_tools.verbs.cli_node``; before and
+after that, a signal ends the process at once).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
+from types import FrameType
 
-from arm_tools.errors import ExternalShutdownException
+from arm_tools.errors import GraphLookupError
 
 VERBS_GROUP = "armctl.verbs"
 REPRODUCERS_GROUP = "armctl.reproducers"
 EXIT_USAGE = 2
+EXIT_NOT_FOUND = 1
 
 
 def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -54,8 +61,9 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The parser; with ``argv`` naming a known verb only that verb's package is imported."""
     parser = argparse.ArgumentParser(
         prog="armctl",
-        description="Underactuated arm tools: the ros2 CLI's habits for the embedded runtime, "
-        "plus headless episodes, sweeps, analyses and paper reproductions.",
+        description="Underactuated arm tools: the ros2 CLI's verbs on rclpy and rosbags "
+        "(run, topic, service, node, param, bag), plus headless episodes, sweeps, analyses "
+        "and paper reproductions.",
     )
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     verbs = sorted(entry_points(group=VERBS_GROUP), key=lambda e: e.name)
@@ -78,18 +86,39 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(_signum: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def _name_error(exc: BaseException) -> bool:
+    # rclpy's NameValidationException (a bad topic/node name) is not a ValueError.
+    return type(exc).__name__ in ("InvalidTopicNameException", "InvalidServiceNameException",
+                                  "InvalidNodeNameException", "InvalidNamespaceException")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser(argv)
-    args = parser.parse_args(argv)
+    """Run one verb; the exit code (see the module docstring)."""
+    # SIGTERM outside a verb's spin loop ends the process like SIGINT: exit 0, no traceback.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
+        parser = build_parser(argv)
+        args = parser.parse_args(argv)
         code: int = args.func(args)
     except (ValueError, TypeError, FileNotFoundError) as exc:
         print(f"armctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except GraphLookupError as exc:
+        print(f"armctl: {exc.args[0] if exc.args else exc}", file=sys.stderr)
+        return EXIT_NOT_FOUND
     except KeyboardInterrupt:
-        return 130
-    except ExternalShutdownException:
-        return 0  # SIGTERM while spinning: a requested, clean stop
+        return 0  # a requested stop
+    except Exception as exc:
+        if not _name_error(exc):
+            raise
+        print(f"armctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return code
 
 

@@ -1,59 +1,45 @@
 """Every error arm_tools raises on purpose.
 
-Usage errors are ``ValueError``/``TypeError`` subclasses so that ``armctl`` reports them as
-``armctl: error: ...`` with exit code 2 (see ``arm_tools.cli``).
+Usage errors (bad input on the command line or in a call) are ``ValueError``/``TypeError``
+subclasses: ``armctl`` prints them as ``armctl: error: ...`` and exits with code 2. Things
+that were asked for but are not there (a node, a service, a topic's publisher) are
+``GraphLookupError`` (a ``LookupError``): exit code 1, like ``ros2``'s "not found" answers.
 """
 
 from __future__ import annotations
 
 
-class ArmRuntimeError(Exception):
-    """Base class of the runtime's own errors that are not usage errors."""
-
-
-class RosArgsError(ValueError):
-    """Malformed ``--ros-args`` (unknown flag, missing value, bad ``name:=value``)."""
-
-
-class ParamsFileError(ValueError):
-    """A ``--params-file`` that cannot be read or does not have ROS 2's layout."""
-
-
 class UnknownTypeError(ValueError):
-    """A message or service type name that no interface definition provides."""
+    """A message or service type name that no installed interface package provides."""
 
 
 class FieldTypeError(TypeError):
-    """A message field was given a value of the wrong type (the message names the field)."""
+    """A message field was given a value of the wrong kind (the text names field and type)."""
 
 
 class FieldValueError(ValueError):
-    """A message field was given a value out of range or of the wrong size."""
+    """A message field was given a value out of range, of the wrong size, or no such field."""
 
 
-class SerializationError(ArmRuntimeError):
-    """Bytes that do not decode as the expected message type."""
+class MessageValuesError(ValueError):
+    """Message values (``"{data: 1}"`` on a command line) that are not a YAML mapping."""
 
 
-class ParameterError(ArmRuntimeError):
-    """Base of parameter errors (the embedded counterparts of rclpy.exceptions)."""
+class InterfaceNotFoundError(FileNotFoundError):
+    """An interface package or a ``.msg`` definition could not be located."""
 
 
-class ParameterNotDeclaredException(ParameterError):  # noqa: N818 - rclpy\'s name
-    """Access to a parameter that was not declared (rclpy raises the same name)."""
+class PackageNotFoundError(ValueError):
+    """``armctl run PKG``: no package of that name on ``AMENT_PREFIX_PATH``."""
 
 
-class ParameterAlreadyDeclaredException(ParameterError):  # noqa: N818 - rclpy\'s name
-    """``declare_parameter`` of a name that is already declared."""
+class ExecutableNotFoundError(ValueError):
+    """``armctl run PKG EXE``: the package has no executable of that name."""
 
 
-class InvalidParameterTypeException(ParameterError, TypeError):  # noqa: N818 - rclpy\'s name
-    """A parameter value whose type does not match the declared type."""
+class BagError(ValueError):
+    """A bag that cannot be written or read as asked (unknown topic, unsupported content)."""
 
 
-class NotInitializedException(ArmRuntimeError):  # noqa: N818 - rclpy\'s name
-    """The runtime was used before ``init()`` or after ``shutdown()``."""
-
-
-class ExternalShutdownException(ArmRuntimeError):  # noqa: N818 - rclpy\'s name
-    """The context was shut down from outside the executor (e.g. by SIGTERM) while spinning."""
+class GraphLookupError(LookupError):
+    """A node, service or topic that the ROS graph does not show (within the wait time)."""

@@ -9,6 +9,18 @@ the ``arm_interfaces`` package, found (first match wins) through
 
 A service ``pkg/srv/Name`` is registered as the two messages ``pkg/srv/Name_Request`` and
 ``pkg/srv/Name_Response`` (rosidl's naming; their DDS types are ``pkg::srv::dds_::Name_Request_``).
+
+::
+
+    from arm_tools.interfaces import typestore, ensure_message
+
+    store = typestore()                          # cached; Jazzy + arm_interfaces + extras
+    ensure_message(store, "foo_msgs/msg/Bar")    # also any installed package's .msg files
+    message_definition("sensor_msgs/msg/JointState")
+
+``ensure_message`` registers a type the store does not know from
+``<prefix>/share/<pkg>/msg/<Name>.msg`` on ``AMENT_PREFIX_PATH`` (with the types it uses), so
+``armctl bag record`` can store any message an installed package defines.
 """
 
 from __future__ import annotations
@@ -16,9 +28,13 @@ from __future__ import annotations
 import os
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.base import Nodetype
 from rosbags.typesys.store import Typestore
+
+from arm_tools.errors import InterfaceNotFoundError, UnknownTypeError
 
 INTERFACE_PACKAGES = ("arm_interfaces",)
 
@@ -40,10 +56,6 @@ EXTRA_DEFINITIONS: dict[str, str] = {
     "rcl_interfaces/ParameterDescriptor[] descriptors\n",
     "rcl_interfaces/srv/GetParameterTypes": "string[] names\n---\nuint8[] types\n",
 }
-
-
-class InterfaceNotFoundError(FileNotFoundError):
-    """An interface package or type definition could not be located."""
 
 
 def find_interface_dir(package: str) -> Path:
@@ -118,3 +130,50 @@ def message_definition(type_name: str) -> str:
     """The ``ros2msg`` text of a registered message type (as stored in bags)."""
     store = typestore()
     return store.generate_msgdef(type_name)[0]
+
+
+def _find_msg_file(type_name: str) -> Path | None:
+    package, kind, name = type_name.split("/")
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        candidate = Path(prefix) / "share" / package / kind / f"{name}.msg"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def ensure_message(store: Typestore, type_name: str) -> None:
+    """Register ``type_name`` (and what it uses) from the installed ``.msg`` files if the
+    store lacks it; ``UnknownTypeError`` when no definition is installed."""
+    pending = [type_name]
+    while pending:
+        name = pending.pop()
+        if name in store.fielddefs:
+            continue
+        path = _find_msg_file(name) if name.count("/") == 2 else None
+        if path is None:
+            raise UnknownTypeError(
+                f"no message definition for {name!r} (not in the Jazzy store, no .msg file on "
+                "AMENT_PREFIX_PATH)"
+            )
+        types = get_types_from_msg(path.read_text(), name)
+        missing = sorted(_used_types(types) - set(store.fielddefs) - set(types))
+        if missing:
+            pending += [name, *missing]  # come back once the types it uses are in
+            continue
+        store.register(types)
+
+
+def _used_types(types: dict[str, Any]) -> set[str]:
+    used: set[str] = set()
+
+    def visit(desc: Any) -> None:
+        kind, detail = desc
+        if kind == Nodetype.NAME:
+            used.add(detail)
+        elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            visit(detail[0])
+
+    for _consts, fields in types.values():
+        for _name, desc in fields:
+            visit(desc)
+    return used

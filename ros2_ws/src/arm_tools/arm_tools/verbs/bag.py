@@ -1,150 +1,201 @@
-"""``armctl bag record|play|info`` (ros2 bag's arguments) over ``arm_tools.bag``."""
+"""``armctl bag record|play|info|recover`` (``ros2 bag``'s arguments) over ``arm_tools.bag``.
+
+::
+
+    armctl bag record [TOPIC ...] [-a] [-o DIR] [-s mcap|sqlite3] [-d MAX_S] [--type T:TYPE]
+    armctl bag play BAG [-r RATE] [-l] [--clock [HZ]] [--topics T ...] [-d DELAY_S]
+                        [--wait-for-subscribers N]
+    armctl bag info BAG
+    armctl bag recover BAG -o DIR          # a bag whose recorder was killed
+    armctl bag report BAG ...              # from arm_bringup (entry point armctl.bag_verbs)
+
+``record`` subscribes with ``raw=True`` and writes the CDR bytes as received, stamped with the
+receive time; each topic's QoS is adapted to its publishers as rosbag2 does, and their offered
+profiles go into the metadata. Topics named on the command line are subscribed once discovery
+shows their type (``--type`` subscribes at once). SIGINT/SIGTERM close the bag: it is complete
+and readable, exit code 0. ``play`` publishes the recorded bytes (``publish(bytes)``) at their
+recorded spacing divided by ``--rate``, with the recorded QoS, and optionally ``/clock`` in
+bag time.
+
+Other packages add sub-verbs with an entry point in ``armctl.bag_verbs`` naming a callable that
+receives these sub-parsers (``arm_bringup``'s ``report``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from datetime import UTC, datetime
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
-from arm_tools.bag import BagReader, BagWriter
-from arm_tools.embedded import graph
-from arm_tools.embedded.messages import get_message, normalize_type_name
-from arm_tools.embedded.qos import HistoryPolicy, QoSProfile, qos_profile_clock
-from arm_tools.verbs._common import SubParsers, adaptive_qos, cli_node, publisher_profiles
+from rclpy.duration import Duration
+from rclpy.qos import (
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rosgraph_msgs.msg import Clock
+
+from arm_tools.bag import BagReader, BagWriter, TopicInfo
+from arm_tools.errors import BagError, UnknownTypeError
+from arm_tools.message_types import get_message, normalize_type_name
+from arm_tools.verbs.cli_node import (
+    CliSession,
+    SubParsers,
+    adaptive_qos,
+    cli_session,
+    publisher_profiles,
+    topic_types,
+)
 
 BAG_VERBS_GROUP = "armctl.bag_verbs"
-# Graph plumbing a recorder skips with -a (rosbag2 records /rosout etc.; we have none).
-_SKIP = {"/ros_discovery_info"}
+DISCOVERY_PERIOD_S = 0.25
+RECORD_DEPTH = 1000     # room for bursts while the bag is flushed
+# rclcpp::ClockQoS, which rosbag2 plays /clock with.
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _log(text: str) -> None:
+    print(f"[INFO] [armctl bag]: {text}", flush=True)
 
 
 def _record(args: argparse.Namespace) -> int:
     if not args.all and not args.topics and not args.type:
-        raise ValueError("bag record needs topics or -a/--all")
+        raise ValueError("bag record needs topics, --type TOPIC:TYPE or -a/--all")
+    fixed: dict[str, str] = {}
+    for item in args.type or []:
+        topic, sep, type_name = item.partition(":")
+        if not sep or not topic.startswith("/"):
+            raise ValueError(f"--type expects '/topic:pkg/msg/Type', got {item!r}")
+        fixed[topic] = normalize_type_name(type_name)
+        get_message(fixed[topic])
     out = Path(args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
-    with cli_node("bag_record") as node, BagWriter(out, storage=args.storage) as bag:
+    if out.exists():
+        raise ValueError(f"output {str(out)!r} already exists (bag record -o needs a new path)")
+    with cli_session("bag_record") as cli, BagWriter(out, storage=args.storage) as bag:
         recorded: set[str] = set()
-        fixed_types = dict(t.split(":", 1) for t in args.type) if args.type else {}
+        skipped: set[str] = set()
 
         def subscribe(topic: str, type_name: str) -> None:
-            profiles = publisher_profiles(node, topic)
-            bag.add_topic(topic, type_name, profiles or None)
+            profiles = publisher_profiles(cli.node, topic)
+            try:
+                bag.add_topic(topic, type_name, profiles or None)
+            except UnknownTypeError as exc:
+                if topic not in skipped:
+                    skipped.add(topic)
+                    print(f"[WARN] [armctl bag]: not recording {topic}: {exc}", file=sys.stderr)
+                return
 
             def on_data(data: bytes, topic: str = topic) -> None:
                 bag.write(topic, time.time_ns(), data)
 
-            qos = adaptive_qos(profiles, depth=1000) if profiles else QoSProfile(depth=1000)
-            node.create_subscription(get_message(type_name), topic, on_data, qos, raw=True)
+            qos = adaptive_qos(profiles, depth=RECORD_DEPTH)
+            cli.node.create_subscription(get_message(type_name), topic, on_data, qos, raw=True)
             recorded.add(topic)
-            print(f"[INFO] [armctl bag record]: Subscribed to topic '{topic}'", flush=True)
+            _log(f"Subscribed to topic '{topic}'")
 
         def discover() -> None:
-            topics = graph.topic_names_and_types(node.context)
-            wanted = topics.keys() if args.all else args.topics
+            graph = topic_types(cli.node)
+            wanted = graph if args.all else args.topics
             for topic in wanted:
-                if topic in recorded or topic in _SKIP:
+                if topic in recorded or topic in skipped or not graph.get(topic):
                     continue
-                type_name = fixed_types.get(topic)
-                if type_name is None and topics.get(topic):
-                    type_name = sorted(topics[topic])[0]
-                if type_name is not None:
-                    subscribe(topic, normalize_type_name(type_name))
+                subscribe(topic, normalize_type_name(sorted(graph[topic])[0]))
 
-        for topic, type_name in fixed_types.items():
-            subscribe(topic, normalize_type_name(type_name))
-        from arm_tools.embedded.api import SingleThreadedExecutor
-
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
+        for topic, type_name in fixed.items():
+            subscribe(topic, type_name)
+        _log("Recording...")
         end = math.inf if args.max_duration is None else time.monotonic() + args.max_duration
         next_discovery = 0.0
-        try:
-            while node.context.ok() and time.monotonic() < end:
-                if time.monotonic() >= next_discovery:
-                    discover()
-                    next_discovery = time.monotonic() + 0.25
-                executor.spin_once(timeout_sec=0.1)
-                bag.maybe_flush()
-        except KeyboardInterrupt:
-            pass
-        except Exception as exc:
-            if type(exc).__name__ != "ExternalShutdownException":
-                raise
+        while cli.running and time.monotonic() < end:
+            if time.monotonic() >= next_discovery:
+                discover()
+                next_discovery = time.monotonic() + DISCOVERY_PERIOD_S
+            cli.executor.spin_once(timeout_sec=0.05)
+            bag.maybe_flush()
+    _log(f"Recording stopped; bag closed at {out}")
     return 0
+
+
+def _play_qos(info: TopicInfo) -> QoSProfile:
+    """The recorded offered QoS if the publishers agreed, else rclpy's default (rosbag2)."""
+    if not info.qos:
+        return QoSProfile(depth=10)
+    first = info.qos[0]
+    if any(q.reliability != first.reliability or q.durability != first.durability
+           for q in info.qos):
+        return QoSProfile(depth=10)
+    depth = first.depth if first.history == HistoryPolicy.KEEP_LAST and first.depth > 0 else 10
+    return QoSProfile(depth=depth, reliability=first.reliability, durability=first.durability)
 
 
 def _play(args: argparse.Namespace) -> int:
     if args.rate <= 0:
         raise ValueError(f"--rate must be positive, got {args.rate}")
-    with BagReader(args.bag) as bag, cli_node("bag_play") as node:
+    if args.clock < 0:
+        raise ValueError(f"--clock must be a rate >= 0 Hz, got {args.clock}")
+    with BagReader(args.bag) as bag, cli_session("bag_play") as cli:
         topics = bag.topics()
         wanted = set(args.topics) if args.topics else set(topics)
+        unknown = sorted(wanted - set(topics))
+        if unknown:
+            raise BagError(f"topic(s) {', '.join(unknown)} not in the bag "
+                           f"(topics: {', '.join(sorted(topics))})")
         if args.clock:
-            wanted.discard("/clock")
+            wanted.discard("/clock")  # we publish our own
         publishers: dict[str, Any] = {}
         for name in sorted(wanted):
-            if name not in topics:
-                raise ValueError(f"topic {name!r} is not in the bag")
             info = topics[name]
-            qos = info.qos[0] if info.qos else QoSProfile(depth=10)
-            if info.qos and any(q.reliability != qos.reliability for q in info.qos):
-                qos = QoSProfile(depth=10)  # publishers disagreed: rosbag2's default
-            if qos.history != HistoryPolicy.KEEP_LAST:
-                qos = QoSProfile(depth=10, reliability=qos.reliability, durability=qos.durability)
-            publishers[name] = node.create_publisher(get_message(info.type_name), name, qos)
-        clock_pub = None
-        if args.clock:
-            clock_pub = node.create_publisher(
-                get_message("rosgraph_msgs/msg/Clock"), "/clock", qos_profile_clock
-            )
+            publishers[name] = cli.node.create_publisher(
+                get_message(info.type_name), name, _play_qos(info))
+        clock_pub = cli.node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers:
-            for pub in publishers.values():
-                pub.wait_for_subscribers(args.wait_for_subscribers, timeout_sec=5.0)
-            # The writer sees the match before the reader does; give the reader side a moment
-            # so the first messages are not delivered late as a burst.
-            time.sleep(0.2)
-        time.sleep(max(0.0, args.delay))
-        Clock = get_message("rosgraph_msgs/msg/Clock")
-        Time = get_message("builtin_interfaces/msg/Time")
-        try:
-            while True:
-                _play_once(bag, publishers, clock_pub, Clock, Time, args)
-                if not args.loop or not node.context.ok():
-                    break
-        except KeyboardInterrupt:
-            pass
-        for pub in publishers.values():
-            pub.wait_for_acks(2.0)  # reliable readers get the tail before we leave
+            n = args.wait_for_subscribers
+            cli.spin_until(lambda: all(p.get_subscription_count() >= n
+                                       for p in publishers.values()), 5.0)
+            # The writer sees the match before the reader has matched it back.
+            cli.sleep(0.2)
+        cli.sleep(args.delay)
+        while cli.running:
+            _play_once(cli, bag, publishers, clock_pub, args)
+            if not args.loop:
+                break
+        if cli.running:
+            for name, pub in publishers.items():
+                if _play_qos(topics[name]).reliability == ReliabilityPolicy.RELIABLE:
+                    pub.wait_for_all_acked(Duration(seconds=2))
     return 0
 
 
-def _play_once(
-    bag: BagReader, publishers: dict[str, Any], clock_pub: Any, Clock: Any, Time: Any, args: Any
-) -> None:
+def _play_once(cli: CliSession, bag: BagReader, publishers: dict[str, Any], clock_pub: Any,
+               args: argparse.Namespace) -> None:
     start_bag = bag.start_time
     start_wall = time.monotonic()
     clock_period = 1.0 / args.clock if args.clock else math.inf
     next_clock = start_wall if clock_pub is not None else math.inf
 
-    def bag_now() -> int:
-        return start_bag + int((time.monotonic() - start_wall) * args.rate * 1e9)
-
     def publish_clock() -> None:
-        now = bag_now()
-        clock_pub.publish(Clock(clock=Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)))
+        now = start_bag + int((time.monotonic() - start_wall) * args.rate * 1e9)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(now, 1_000_000_000)
+        clock_pub.publish(msg)
 
     for topic, t_ns, data in bag.raw_messages(publishers):
         due = start_wall + (t_ns - start_bag) / 1e9 / args.rate
-        while True:
+        while cli.running:
             now = time.monotonic()
-            if clock_pub is not None and now >= next_clock:
+            if now >= next_clock:
                 publish_clock()
                 next_clock += clock_period
             if now >= due:
                 break
-            time.sleep(max(0.0, min(due - now, next_clock - now, 0.05)))
+            cli.sleep(min(due - now, next_clock - now, 0.05))
+        if not cli.running:
+            return
         publishers[topic].publish(data)
     if clock_pub is not None:
         publish_clock()
@@ -153,7 +204,9 @@ def _play_once(
 def _recover(args: argparse.Namespace) -> int:
     from arm_tools.bag_recover import recover
 
-    count = recover(args.bag, args.output)
+    if Path(args.output).exists():
+        raise ValueError(f"output {args.output!r} already exists (recover writes a new bag)")
+    count = recover(args.bag, args.output, storage=args.storage)
     print(f"recovered {count} messages into {args.output}")
     return 0
 
@@ -163,9 +216,7 @@ def _info(args: argparse.Namespace) -> int:
         topics = bag.topics()
         files = sorted(p for p in Path(args.bag).iterdir() if p.suffix in (".mcap", ".db3"))
         size = sum(p.stat().st_size for p in files)
-        start, end = bag.start_time, bag.end_time
-        if not bag.message_count:
-            start = end = 0
+        start, end = (bag.start_time, bag.end_time) if bag.message_count else (0, 0)
 
         def stamp(ns: int) -> str:
             when = datetime.fromtimestamp(ns / 1e9, tz=UTC).strftime("%b %d %Y %H:%M:%S.%f")
@@ -182,10 +233,8 @@ def _info(args: argparse.Namespace) -> int:
         ]
         for i, info in enumerate(sorted(topics.values(), key=lambda t: t.name)):
             label = "Topic information: " if i == 0 else " " * 19
-            lines.append(
-                f"{label}Topic: {info.name} | Type: {info.type_name} | Count: {info.count} | "
-                "Serialization Format: cdr"
-            )
+            lines.append(f"{label}Topic: {info.name} | Type: {info.type_name} | "
+                         f"Count: {info.count} | Serialization Format: cdr")
     print("\n".join(lines))
     return 0
 
@@ -200,50 +249,32 @@ def register(sub: SubParsers) -> None:
     p.add_argument("-o", "--output", help="bag directory (must not exist)")
     p.add_argument("-s", "--storage", choices=["mcap", "sqlite3"], default="mcap")
     p.add_argument("-d", "--max-duration", type=float, default=None, help="stop after (s)")
-    p.add_argument(
-        "--type",
-        action="append",
-        metavar="TOPIC:TYPE",
-        help="subscribe without waiting for "
-        "discovery (embedded extra), e.g. /joint_states:sensor_msgs/msg/JointState",
-    )
+    p.add_argument("--type", action="append", metavar="TOPIC:TYPE",
+                   help="subscribe at once, without waiting for a publisher (armctl extra), "
+                   "e.g. /joint_states:sensor_msgs/msg/JointState")
     p.set_defaults(func=_record)
 
     p = verbs.add_parser("play", help="publish the messages of a bag")
     p.add_argument("bag")
     p.add_argument("-r", "--rate", type=float, default=1.0)
     p.add_argument("-l", "--loop", action="store_true")
-    p.add_argument(
-        "--clock",
-        type=float,
-        nargs="?",
-        const=40.0,
-        default=0.0,
-        help="publish /clock at this rate (Hz; 40 if no value)",
-    )
+    p.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0,
+                   help="publish /clock at this rate (Hz; 40 if no value)")
     p.add_argument("--topics", nargs="+", default=None)
     p.add_argument("-d", "--delay", type=float, default=0.0, help="seconds before playing")
-    p.add_argument(
-        "--wait-for-subscribers",
-        type=int,
-        default=0,
-        metavar="N",
-        help="wait (<= 5 s) until each topic has N subscribers (embedded extra)",
-    )
+    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="wait (<= 5 s) until each topic has N subscribers (armctl extra)")
     p.set_defaults(func=_play)
 
     p = verbs.add_parser("recover", help="rescue the messages of an unclosed (crashed) bag")
     p.add_argument("bag")
     p.add_argument("-o", "--output", required=True, help="new bag directory")
+    p.add_argument("-s", "--storage", choices=["mcap", "sqlite3"], default="mcap")
     p.set_defaults(func=_recover)
 
     p = verbs.add_parser("info", help="print a bag's summary")
     p.add_argument("bag")
     p.set_defaults(func=_info)
-
-    # Other packages add bag sub-verbs (e.g. ``report``) with an entry point in
-    # ``armctl.bag_verbs`` naming a callable that receives these sub-parsers.
-    from importlib.metadata import entry_points
 
     for ep in sorted(entry_points(group=BAG_VERBS_GROUP), key=lambda e: e.name):
         ep.load()(verbs)

@@ -1,4 +1,16 @@
-"""``armctl param list|get|set`` over the nodes' parameter services (ros2 param's output)."""
+"""``armctl param list|get|set`` over a node's rcl_interfaces parameter services.
+
+::
+
+    armctl param list [NODE] [--spin-time S] [--timeout S]
+    armctl param get NODE NAME [--hide-type] [--timeout S]
+    armctl param set NODE NAME VALUE [--timeout S]          # VALUE parsed as YAML, as ros2
+
+Output as ``ros2 param``: ``list`` prints ``  name`` lines (under ``/node:`` headers when no
+NODE is given), ``get`` prints ``Double value is: 1.5``, ``set`` prints ``Set parameter
+successful`` or ``Setting parameter failed: <the node's reason>`` (exit 1). A node without
+parameter services within ``--timeout`` s is ``Node not found`` (exit 1).
+"""
 
 from __future__ import annotations
 
@@ -6,52 +18,67 @@ import argparse
 import sys
 from typing import Any
 
-from arm_tools.embedded import graph
-from arm_tools.embedded.arguments import parse_value
-from arm_tools.embedded.messages import get_service
-from arm_tools.embedded.parameters import Parameter, ParameterType, parameter_value_to_python
-from arm_tools.verbs._common import SubParsers, cli_node
+from rcl_interfaces.msg import Parameter, ParameterType
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from rclpy.parameter import get_parameter_value, parameter_value_to_python
+
+from arm_tools.errors import GraphLookupError
+from arm_tools.verbs.cli_node import CliSession, SubParsers, cli_session
+from arm_tools.verbs.node import node_names
 
 EXIT_FAILED = 1
 _LABELS = {
-    ParameterType.BOOL: "Boolean value is",
-    ParameterType.INTEGER: "Integer value is",
-    ParameterType.DOUBLE: "Double value is",
-    ParameterType.STRING: "String value is",
-    ParameterType.BYTE_ARRAY: "Byte values are",
-    ParameterType.BOOL_ARRAY: "Boolean values are",
-    ParameterType.INTEGER_ARRAY: "Integer values are",
-    ParameterType.DOUBLE_ARRAY: "Double values are",
-    ParameterType.STRING_ARRAY: "String values are",
+    ParameterType.PARAMETER_BOOL: "Boolean value is",
+    ParameterType.PARAMETER_INTEGER: "Integer value is",
+    ParameterType.PARAMETER_DOUBLE: "Double value is",
+    ParameterType.PARAMETER_STRING: "String value is",
+    ParameterType.PARAMETER_BYTE_ARRAY: "Byte values are",
+    ParameterType.PARAMETER_BOOL_ARRAY: "Boolean values are",
+    ParameterType.PARAMETER_INTEGER_ARRAY: "Integer values are",
+    ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values are",
+    ParameterType.PARAMETER_STRING_ARRAY: "String values are",
 }
 
 
-def _call(node: Any, target: str, service: str, srv_type: str, request: Any, timeout: float) -> Any:
-    srv = get_service(f"rcl_interfaces/srv/{srv_type}")
-    client = node.create_client(srv, f"{target.rstrip('/')}/{service}")
-    if not client.wait_for_service(timeout_sec=timeout):
-        raise LookupError(f"Node not found: {target} (no {service} service)")
-    return client.call(request, timeout_sec=timeout)
+def _call(cli: CliSession, target: str, service: str, srv: Any, request: Any,
+          timeout_s: float) -> Any | None:
+    """The response of ``<target>/<service>``; None after a signal."""
+    client = cli.node.create_client(srv, f"{target.rstrip('/')}/{service}")
+    try:
+        if not cli.spin_until(client.service_is_ready, timeout_s):
+            if not cli.running:
+                return None
+            raise GraphLookupError(f"Node not found: {target} (no {service} service)")
+        future = client.call_async(request)
+        if not cli.spin_until(future.done, timeout_s):
+            if not cli.running:
+                return None
+            raise GraphLookupError(f"{target}/{service} did not answer within {timeout_s:g} s")
+        return future.result()
+    finally:
+        cli.node.destroy_client(client)
 
 
 def _list(args: argparse.Namespace) -> int:
-    srv = get_service("rcl_interfaces/srv/ListParameters")
-    with cli_node("param_list") as node:
+    with cli_session("param_list") as cli:
         if args.node:
             targets = [args.node]
         else:
-            found = graph.node_names(node.context, wait_s=args.spin_time)
-            targets = [(ns.rstrip("/") or "") + "/" + n for ns, n in found if not n.startswith("_")]
+            cli.spin_for(args.spin_time)
+            targets = node_names(cli.node.get_node_names_and_namespaces(), include_hidden=False)
         code = 0
         for target in targets:
             try:
-                response = _call(
-                    node, target, "list_parameters", "ListParameters", srv.Request(), args.timeout
-                )
-            except (LookupError, TimeoutError) as exc:
+                response = _call(cli, target, "list_parameters", ListParameters,
+                                 ListParameters.Request(), args.timeout)
+            except GraphLookupError as exc:
+                if args.node:
+                    raise
                 print(str(exc), file=sys.stderr)
                 code = EXIT_FAILED
                 continue
+            if response is None:
+                return 0
             if not args.node:
                 print(f"{target}:")
             for name in sorted(response.result.names):
@@ -60,46 +87,35 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _get(args: argparse.Namespace) -> int:
-    srv = get_service("rcl_interfaces/srv/GetParameters")
-    with cli_node("param_get") as node:
-        try:
-            response = _call(
-                node,
-                args.node,
-                "get_parameters",
-                "GetParameters",
-                srv.Request(names=[args.name]),
-                args.timeout,
-            )
-        except (LookupError, TimeoutError) as exc:
-            print(str(exc), file=sys.stderr)
-            return EXIT_FAILED
-    (value,) = response.values
-    kind = ParameterType(value.type)
-    if kind == ParameterType.NOT_SET:
+    with cli_session("param_get") as cli:
+        response = _call(cli, args.node, "get_parameters", GetParameters,
+                         GetParameters.Request(names=[args.name]), args.timeout)
+    if response is None:
+        return 0
+    if not response.values:
+        print(f"Parameter not set: {args.name}")  # ros2: the node does not know the name
+        return EXIT_FAILED
+    value = response.values[0]
+    if value.type == ParameterType.PARAMETER_NOT_SET:
         print("Parameter not set.")
         return EXIT_FAILED
-    print(f"{_LABELS[kind]}: {parameter_value_to_python(value)}")
+    python = parameter_value_to_python(value)
+    if hasattr(python, "tolist"):
+        python = python.tolist()
+    elif not isinstance(python, bool | int | float | str):
+        python = list(python)
+    print(python if args.hide_type else f"{_LABELS[value.type]}: {python}")
     return 0
 
 
 def _set(args: argparse.Namespace) -> int:
-    srv = get_service("rcl_interfaces/srv/SetParameters")
-    param = Parameter(args.name, value=parse_value(args.value))
-    with cli_node("param_set") as node:
-        try:
-            response = _call(
-                node,
-                args.node,
-                "set_parameters",
-                "SetParameters",
-                srv.Request(parameters=[param.to_parameter_msg()]),
-                args.timeout,
-            )
-        except (LookupError, TimeoutError) as exc:
-            print(str(exc), file=sys.stderr)
-            return EXIT_FAILED
-    (result,) = response.results
+    parameter = Parameter(name=args.name, value=get_parameter_value(string_value=args.value))
+    with cli_session("param_set") as cli:
+        response = _call(cli, args.node, "set_parameters", SetParameters,
+                         SetParameters.Request(parameters=[parameter]), args.timeout)
+    if response is None:
+        return 0
+    result = response.results[0]
     if result.successful:
         print("Set parameter successful")
         return 0
@@ -112,12 +128,13 @@ def register(sub: SubParsers) -> None:
     verbs = parser.add_subparsers(dest="param_verb", metavar="VERB", required=True)
     p = verbs.add_parser("list", help="list parameters of one or all nodes")
     p.add_argument("node", nargs="?", default=None)
-    p.add_argument("--spin-time", type=float, default=0.5)
+    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
     p.add_argument("--timeout", type=float, default=5.0)
     p.set_defaults(func=_list)
     p = verbs.add_parser("get", help="print a parameter's value")
     p.add_argument("node")
     p.add_argument("name")
+    p.add_argument("--hide-type", action="store_true", help="print only the value")
     p.add_argument("--timeout", type=float, default=5.0)
     p.set_defaults(func=_get)
     p = verbs.add_parser("set", help="set a parameter (value parsed as YAML)")

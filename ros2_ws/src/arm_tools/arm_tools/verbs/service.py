@@ -1,48 +1,71 @@
-"""``armctl service list|call`` (ros2 service's arguments)."""
+"""``armctl service list|call`` with ``ros2 service``'s arguments and output.
+
+::
+
+    armctl service list [-t] [--spin-time S] [--include-hidden-services]
+    armctl service call SERVICE TYPE [VALUES] [-r HZ] [--timeout S]
+
+``call`` prints ``requester: making request: <repr>`` and ``response:\\n<repr>`` as ros2 does.
+A service that does not appear within ``--timeout`` s, or does not answer in that time, is
+exit code 1; a bad type or bad request values exit 2 before anything is sent.
+"""
 
 from __future__ import annotations
 
 import argparse
-import sys
+import math
 import time
 
-from arm_tools.embedded import graph
-from arm_tools.embedded.messages import get_service
-from arm_tools.embedded.yamlmsg import message_from_yaml
-from arm_tools.verbs._common import SubParsers, cli_node
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from arm_tools.errors import GraphLookupError
+from arm_tools.message_types import get_service, normalize_type_name
+from arm_tools.message_yaml import message_from_yaml
+from arm_tools.verbs.cli_node import SubParsers, cli_session
 
 
 def _list(args: argparse.Namespace) -> int:
-    with cli_node("service_list") as node:
-        time.sleep(args.spin_time)
-        services = graph.service_names_and_types(node.context)
-    for name in sorted(services):
-        print(f"{name} [{', '.join(sorted(services[name]))}]" if args.show_types else name)
+    with cli_session("service_list") as cli:
+        cli.spin_for(args.spin_time)
+        services = cli.node.get_service_names_and_types()
+    for name, types in sorted(services):
+        if topic_or_service_is_hidden(name) and not args.include_hidden_services:
+            continue
+        print(f"{name} [{', '.join(sorted(types))}]" if args.show_types else name)
     return 0
 
 
 def _call(args: argparse.Namespace) -> int:
-    srv = get_service(args.type)  # unknown type -> exit 2
-    request = message_from_yaml(srv._type_name + "_Request", args.values)
-    with cli_node("service_call") as node:
-        client = node.create_client(srv, args.service)
-        if not client.wait_for_service(timeout_sec=0.5):
+    srv = get_service(normalize_type_name(args.type, "srv"))  # unknown type: exit 2
+    request = message_from_yaml(srv.Request, args.values)      # bad values: exit 2
+    if args.rate is not None and args.rate <= 0:
+        raise ValueError(f"--rate must be positive, got {args.rate}")
+    with cli_session("service_call") as cli:
+        client = cli.node.create_client(srv, args.service)
+        if not cli.spin_until(client.service_is_ready, 0.5) and cli.running:
             print("waiting for service to become available...", flush=True)
-            if not client.wait_for_service(timeout_sec=args.timeout):
-                print(f"armctl: service {args.service} not available", file=sys.stderr)
-                return 1
-        period = 1.0 / args.rate if args.rate else 0.0
-        while True:
+            if not cli.spin_until(client.service_is_ready, args.timeout) and cli.running:
+                raise GraphLookupError(
+                    f"service {args.service} not available within {args.timeout:g} s"
+                )
+        period = 1.0 / args.rate if args.rate else math.inf
+        next_t = time.monotonic()
+        while cli.running:
             print(f"requester: making request: {request!r}\n", flush=True)
-            try:
-                response = client.call(request, timeout_sec=args.timeout)
-            except TimeoutError as exc:
-                print(f"armctl: {exc}", file=sys.stderr)
-                return 1
-            print(f"response:\n{response!r}\n", flush=True)
-            if not period:
-                return 0
-            time.sleep(period)
+            future = client.call_async(request)
+            if not cli.spin_until(future.done, args.timeout):
+                if not cli.running:
+                    break
+                raise GraphLookupError(
+                    f"service {args.service} did not answer within {args.timeout:g} s"
+                )
+            print(f"response:\n{future.result()!r}\n", flush=True)
+            if period == math.inf:
+                break
+            next_t += period
+            cli.sleep(next_t - time.monotonic())
+        cli.node.destroy_client(client)
+    return 0
 
 
 def register(sub: SubParsers) -> None:
@@ -50,12 +73,14 @@ def register(sub: SubParsers) -> None:
     verbs = parser.add_subparsers(dest="service_verb", metavar="VERB", required=True)
     p = verbs.add_parser("list", help="list services")
     p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--spin-time", type=float, default=0.5)
+    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    p.add_argument("--include-hidden-services", action="store_true")
     p.set_defaults(func=_list)
     p = verbs.add_parser("call", help="call a service")
     p.add_argument("service")
     p.add_argument("type")
     p.add_argument("values", nargs="?", default="", help="YAML mapping of request fields")
-    p.add_argument("-r", "--rate", type=float, default=0.0, help="repeat at this rate (Hz)")
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait (embedded extra)")
+    p.add_argument("-r", "--rate", type=float, default=None, help="repeat at this rate (Hz)")
+    p.add_argument("--timeout", type=float, default=10.0,
+                   help="seconds to wait for the service and for each answer")
     p.set_defaults(func=_call)

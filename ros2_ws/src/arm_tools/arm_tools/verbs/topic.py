@@ -1,170 +1,202 @@
-"""``armctl topic list|echo|hz|pub`` (ros2 topic's arguments)."""
+"""``armctl topic list|echo|hz|pub`` with ``ros2 topic``'s arguments and output.
+
+::
+
+    armctl topic list [-t] [--spin-time S]
+    armctl topic echo TOPIC [TYPE] [--once] [--times N] [--raw] [--no-arr] [--no-str]
+                      [--truncate-length N] [--flow-style] [--field F] [--qos-* ...]
+    armctl topic hz TOPIC [-w WINDOW] [--duration S]
+    armctl topic pub TOPIC TYPE [VALUES] [-r HZ] [-t N | -1] [-p N] [-w N] [--qos-* ...]
+
+``echo`` and ``hz`` subscribe with ``raw=True`` (bytes; ``echo`` decodes them with rclpy), with
+the QoS the topic's publishers offer (``adaptive_qos``). Without a TYPE they wait up to
+``--timeout`` s for discovery to show the topic. SIGINT/SIGTERM end every verb with exit 0.
+"""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import itertools
 import math
-import sys
 import time
 from typing import Any
 
-from arm_tools.embedded import graph
-from arm_tools.embedded.messages import deserialize, get_message, normalize_type_name
-from arm_tools.embedded.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from arm_tools.embedded.yamlmsg import message_from_yaml, message_to_yaml
-from arm_tools.verbs._common import (
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from arm_tools.errors import GraphLookupError
+from arm_tools.message_types import get_message, normalize_type_name
+from arm_tools.message_yaml import message_from_yaml, message_to_yaml
+from arm_tools.verbs.cli_node import (
+    CliSession,
     SubParsers,
     adaptive_qos,
-    cli_node,
+    cli_session,
+    policy,
     publisher_profiles,
-    spin_for,
-    wait_for_type,
+    topic_types,
+    wait_for_topic_type,
 )
-
-EXIT_NOT_FOUND = 1
 
 
 def _list(args: argparse.Namespace) -> int:
-    with cli_node("topic_list") as node:
-        time.sleep(args.spin_time)
-        topics = graph.topic_names_and_types(node.context)
+    with cli_session("topic_list") as cli:
+        cli.spin_for(args.spin_time)
+        topics = topic_types(cli.node)
     for name in sorted(topics):
-        if args.show_types:
-            print(f"{name} [{', '.join(sorted(topics[name]))}]")
-        else:
-            print(name)
+        print(f"{name} [{', '.join(sorted(topics[name]))}]" if args.show_types else name)
     return 0
 
 
-def _resolve_type(node: Any, topic: str, given: str | None, timeout: float) -> str:
+def _resolve_type(cli: CliSession, topic: str, given: str | None, timeout_s: float) -> str | None:
     if given:
         type_name = normalize_type_name(given)
-        get_message(type_name)  # UnknownTypeError -> exit 2
+        get_message(type_name)  # unknown type: exit 2 before waiting
         return type_name
-    found = wait_for_type(node, topic, timeout)
-    if found is None:
-        raise LookupError(f"could not determine the type of {topic!r}: is it published?")
+    found = wait_for_topic_type(cli, topic, timeout_s)
+    if found is None and cli.running:
+        raise GraphLookupError(
+            f"could not determine the type of {topic!r} within {timeout_s:g} s: is it "
+            "published? (or pass the type)"
+        )
     return found
 
 
-def _qos_from_args(args: argparse.Namespace, node: Any, topic: str) -> QoSProfile:
-    qos = adaptive_qos(publisher_profiles(node, topic), depth=args.qos_depth)
+def _subscription_qos(args: argparse.Namespace, cli: CliSession, topic: str) -> QoSProfile:
+    qos = adaptive_qos(publisher_profiles(cli.node, topic), depth=args.qos_depth)
     if args.qos_reliability:
-        qos.reliability = ReliabilityPolicy[args.qos_reliability.upper().replace("-", "_")]
+        qos.reliability = policy(ReliabilityPolicy, args.qos_reliability)
     if args.qos_durability:
-        qos.durability = DurabilityPolicy[args.qos_durability.upper().replace("-", "_")]
+        qos.durability = policy(DurabilityPolicy, args.qos_durability)
     return qos
 
 
+def _select_field(msg: Any, path: str | None) -> Any:
+    if not path:
+        return msg
+    value = msg
+    for part in path.split("."):
+        if not hasattr(value, "get_fields_and_field_types") or not hasattr(value, part):
+            raise ValueError(f"--field {path!r}: the message has no field {part!r}")
+        value = getattr(value, part)
+    return value
+
+
 def _echo(args: argparse.Namespace) -> int:
-    with cli_node("topic_echo") as node:
-        try:
-            type_name = _resolve_type(node, args.topic, args.type, args.timeout)
-        except LookupError as exc:
-            print(f"armctl: {exc}", file=sys.stderr)
-            return EXIT_NOT_FOUND
-        qos = _qos_from_args(args, node, args.topic)
-        count = {"n": 0}
+    if args.field:  # check the path before subscribing (exit 2 on a typo)
+        for part in args.field.split("."):
+            if not part.isidentifier():
+                raise ValueError(f"--field must be a dotted field path, got {args.field!r}")
+    with cli_session("topic_echo") as cli:
+        type_name = _resolve_type(cli, args.topic, args.type, args.timeout)
+        if type_name is None:
+            return 0  # a signal while waiting
+        cls = get_message(type_name)
+        limit = 1 if args.once else args.times
+        count = 0
 
         def on_data(data: bytes) -> None:
+            nonlocal count
+            if limit and count >= limit:
+                return
+            count += 1
             if args.raw:
-                print(data.hex())
+                print(data.hex(), flush=True)
+                return
+            value = _select_field(deserialize_message(data, cls), args.field)
+            if hasattr(value, "get_fields_and_field_types"):
+                text = message_to_yaml(value, truncate_length=args.truncate_length or None,
+                                       no_arr=args.no_arr, no_str=args.no_str,
+                                       flow_style=args.flow_style)
             else:
-                print(message_to_yaml(deserialize(data, type_name)) + "---", flush=True)
-            count["n"] += 1
-            if args.once or (args.times and count["n"] >= args.times):
-                node.context.request_shutdown()
+                text = f"{value}\n"
+            print(text + "---", flush=True)
 
-        node.create_subscription(get_message(type_name), args.topic, on_data, qos, raw=True)
-        with contextlib.suppress(KeyboardInterrupt):
-            spin_for(node, math.inf if args.duration is None else args.duration)
-    return 0 if count["n"] or not args.once else EXIT_NOT_FOUND
+        cli.node.create_subscription(cls, args.topic, on_data,
+                                     _subscription_qos(args, cli, args.topic), raw=True)
+        timeout = math.inf if args.duration is None else args.duration
+        cli.spin_until(lambda: bool(limit) and count >= limit, timeout)
+    return 0
 
 
 def _hz(args: argparse.Namespace) -> int:
-    with cli_node("topic_hz") as node:
-        try:
-            type_name = _resolve_type(node, args.topic, args.type, args.timeout)
-        except LookupError as exc:
-            print(f"armctl: {exc}", file=sys.stderr)
-            return EXIT_NOT_FOUND
+    if args.window < 1:
+        raise ValueError(f"--window must be >= 1, got {args.window}")
+    with cli_session("topic_hz") as cli:
+        type_name = _resolve_type(cli, args.topic, args.type, args.timeout)
+        if type_name is None:
+            return 0
         stamps: list[float] = []
-        qos = adaptive_qos(publisher_profiles(node, args.topic))
 
         def on_data(_data: bytes) -> None:
             stamps.append(time.monotonic())
             del stamps[: max(0, len(stamps) - args.window - 1)]
 
-        node.create_subscription(get_message(type_name), args.topic, on_data, qos, raw=True)
+        cli.node.create_subscription(get_message(type_name), args.topic, on_data,
+                                     adaptive_qos(publisher_profiles(cli.node, args.topic)),
+                                     raw=True)
         end = math.inf if args.duration is None else time.monotonic() + args.duration
-        try:
-            while node.context.ok() and time.monotonic() < end:
-                spin_for(node, min(1.0, end - time.monotonic()))
-                if len(stamps) < 2:
-                    print("no new messages")
-                    continue
-                gaps = [b - a for a, b in itertools.pairwise(stamps)]
-                mean = sum(gaps) / len(gaps)
-                std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
-                print(
-                    f"average rate: {1.0 / mean:.3f}\n\tmin: {min(gaps):.3f}s "
-                    f"max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(gaps) + 1}",
-                    flush=True,
-                )
-        except KeyboardInterrupt:
-            pass
+        while cli.running and time.monotonic() < end:
+            if not cli.spin_for(min(1.0, end - time.monotonic())):
+                break
+            if len(stamps) < 2:
+                print("no new messages", flush=True)
+                continue
+            gaps = [b - a for a, b in itertools.pairwise(stamps)]
+            mean = sum(gaps) / len(gaps)
+            std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
+            print(f"average rate: {1.0 / mean:.3f}\n\tmin: {min(gaps):.3f}s "
+                  f"max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(gaps) + 1}",
+                  flush=True)
     return 0
 
 
 def _pub(args: argparse.Namespace) -> int:
-    type_name = normalize_type_name(args.type)
-    msg = message_from_yaml(type_name, args.values)  # bad type or values -> exit 2
+    msg = message_from_yaml(normalize_type_name(args.type), args.values)  # bad input: exit 2
+    if args.rate < 0:
+        raise ValueError(f"--rate must be >= 0 (0: as fast as possible), got {args.rate}")
     times = 1 if args.once else args.times
     wait = args.wait_matching_subscriptions
     if wait is None:
-        wait = 1 if times else 0
-    qos = QoSProfile(
-        depth=args.qos_depth,
-        reliability=ReliabilityPolicy[args.qos_reliability.upper().replace("-", "_")],
-        durability=DurabilityPolicy[args.qos_durability.upper().replace("-", "_")],
-    )
-    with cli_node("topic_pub") as node:
-        publisher = node.create_publisher(get_message(type_name), args.topic, qos)
+        wait = 1 if times else 0  # ros2: a finite publisher waits for one subscriber
+    qos = QoSProfile(depth=args.qos_depth,
+                     reliability=policy(ReliabilityPolicy, args.qos_reliability),
+                     durability=policy(DurabilityPolicy, args.qos_durability))
+    with cli_session("topic_pub") as cli:
+        publisher = cli.node.create_publisher(type(msg), args.topic, qos)
         if wait:
-            publisher.wait_for_subscribers(wait, timeout_sec=args.max_wait_time_secs)
-        print("publisher: beginning loop")
+            cli.spin_until(lambda: publisher.get_subscription_count() >= wait,
+                           args.max_wait_time_secs)
+        if not cli.running:
+            return 0
+        print("publisher: beginning loop", flush=True)
         count = 0
         period = 1.0 / args.rate if args.rate > 0 else 0.0
         next_t = time.monotonic()
-        try:
-            while node.context.ok():
-                count += 1
-                if not args.print or count % args.print == 0:
-                    print(f"publishing #{count}: {msg!r}\n", flush=True)
-                publisher.publish(msg)
-                if times and count >= times:
-                    break
-                next_t += period
-                spin_for(node, max(0.0, next_t - time.monotonic()))
-        except KeyboardInterrupt:
-            pass
-        # Let reliable readers acknowledge before the writer goes away.
-        publisher.wait_for_acks(2.0)
+        while cli.running:
+            count += 1
+            if not args.print or count % args.print == 0:
+                print(f"publishing #{count}: {msg!r}\n", flush=True)
+            publisher.publish(msg)
+            if times and count >= times:
+                break
+            next_t += period
+            cli.spin_for(max(0.0, next_t - time.monotonic()))
+        if qos.reliability == ReliabilityPolicy.RELIABLE and cli.running:
+            # Reliable readers get the last samples before this writer goes away.
+            publisher.wait_for_all_acked(Duration(seconds=2))
     return 0
 
 
-def _add_qos_args(parser: argparse.ArgumentParser, default_reliability: str | None) -> None:
-    parser.add_argument("--qos-depth", type=int, default=10)
-    parser.add_argument(
-        "--qos-reliability", choices=["reliable", "best_effort"], default=default_reliability
-    )
-    parser.add_argument(
-        "--qos-durability",
-        choices=["volatile", "transient_local"],
-        default="volatile" if default_reliability else None,
-    )
+def _add_qos_args(parser: argparse.ArgumentParser, publishing: bool) -> None:
+    parser.add_argument("--qos-depth", type=int, default=10, help="history depth")
+    parser.add_argument("--qos-reliability", choices=["reliable", "best_effort"],
+                        default="reliable" if publishing else None,
+                        help="default: " + ("reliable" if publishing else "what publishers offer"))
+    parser.add_argument("--qos-durability", choices=["volatile", "transient_local"],
+                        default="volatile" if publishing else None,
+                        help="default: " + ("volatile" if publishing else "what publishers offer"))
 
 
 def register(sub: SubParsers) -> None:
@@ -173,26 +205,32 @@ def register(sub: SubParsers) -> None:
 
     p = verbs.add_parser("list", help="list topics")
     p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--spin-time", type=float, default=0.5, help="discovery time (s)")
+    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
     p.set_defaults(func=_list)
 
     p = verbs.add_parser("echo", help="print messages of a topic")
     p.add_argument("topic")
-    p.add_argument("type", nargs="?", default=None)
+    p.add_argument("type", nargs="?", default=None, help="message type (default: discovered)")
     p.add_argument("--once", action="store_true", help="print the first message and exit")
     p.add_argument("--times", type=int, default=0, help="exit after this many messages")
     p.add_argument("--raw", action="store_true", help="print the CDR bytes as hex")
+    p.add_argument("--field", default=None, help="print only this field, e.g. header.stamp")
+    p.add_argument("--no-arr", action="store_true", help="print array sizes, not contents")
+    p.add_argument("--no-str", action="store_true", help="print string lengths, not contents")
+    p.add_argument("-l", "--truncate-length", type=int, default=128,
+                   help="cut arrays and strings longer than this (0: never)")
+    p.add_argument("--flow-style", action="store_true", help="YAML flow style")
     p.add_argument("--timeout", type=float, default=5.0, help="type discovery timeout (s)")
     p.add_argument("--duration", type=float, default=None, help="give up after (s)")
-    _add_qos_args(p, None)
+    _add_qos_args(p, publishing=False)
     p.set_defaults(func=_echo)
 
-    p = verbs.add_parser("hz", help="print the publishing rate of a topic")
+    p = verbs.add_parser("hz", help="print the receive rate of a topic")
     p.add_argument("topic")
     p.add_argument("type", nargs="?", default=None)
-    p.add_argument("-w", "--window", type=int, default=10000)
-    p.add_argument("--timeout", type=float, default=5.0)
-    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("-w", "--window", type=int, default=10000, help="messages in the window")
+    p.add_argument("--timeout", type=float, default=5.0, help="type discovery timeout (s)")
+    p.add_argument("--duration", type=float, default=None, help="stop after (s)")
     p.set_defaults(func=_hz)
 
     p = verbs.add_parser("pub", help="publish a message")
@@ -200,10 +238,11 @@ def register(sub: SubParsers) -> None:
     p.add_argument("type")
     p.add_argument("values", nargs="?", default="", help="YAML mapping of field values")
     p.add_argument("-r", "--rate", type=float, default=1.0, help="Hz (default 1)")
-    p.add_argument("-t", "--times", type=int, default=0, help="publish this many then exit")
+    p.add_argument("-t", "--times", type=int, default=0, help="publish this many, then exit")
     p.add_argument("-1", "--once", action="store_true", help="publish one message and exit")
     p.add_argument("-p", "--print", type=int, default=1, help="print every N-th message")
-    p.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None)
+    p.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None,
+                   help="wait for this many subscribers (default 1 with -t/-1, else 0)")
     p.add_argument("--max-wait-time-secs", type=float, default=5.0)
-    _add_qos_args(p, "reliable")
+    _add_qos_args(p, publishing=True)
     p.set_defaults(func=_pub)
