@@ -1,5 +1,6 @@
-# The arm node graph on ROS 2 Jazzy with rmw_cyclonedds_cpp: builds the workspace with colcon
-# and runs `ros2 launch arm_bringup swingup.launch.py`, writing the bag to /out/bag.
+# The arm node graph on ROS 2 Jazzy (apt's rclpy, Fast DDS, Jazzy's default RMW): builds the
+# workspace with colcon and runs `ros2 launch arm_bringup swingup.launch.py`, writing the bag
+# to /out/bag and the report beside it.
 #   docker build -f docker/Dockerfile -t arm-graph:jazzy .      (from the repository root)
 #   docker run --rm -v "$PWD/out/docker:/out" arm-graph:jazzy
 FROM ros:jazzy-ros-base
@@ -13,8 +14,6 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 # hadolint ignore=DL3008
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
-      ros-jazzy-rmw-cyclonedds-cpp \
-      ros-jazzy-robot-state-publisher \
       python3-pip \
       python3-numpy \
       python3-scipy \
@@ -25,12 +24,13 @@ RUN apt-get update \
 
 WORKDIR /ws
 COPY constraints.txt /ws/constraints.txt
-# The remaining Python dependencies, at the versions of constraints.txt (the only place where
-# versions are written), minus the ones apt provides.
+# The remaining Python dependencies at the versions of constraints.txt (the one place where
+# versions are written), minus what apt provides. The ROS wheels are not used here: apt's
+# ROS 2 is the runtime.
 # hadolint ignore=DL3013
 RUN grep -vE '^(numpy|scipy|matplotlib|PyYAML|sympy)==' constraints.txt > /tmp/constraints.txt \
  && pip3 install --no-cache-dir --break-system-packages -c /tmp/constraints.txt \
-      rosbags control tqdm cyclonedds \
+      rosbags control tqdm \
  && rm /tmp/constraints.txt
 
 COPY ros2_ws/src /ws/src
@@ -38,13 +38,11 @@ RUN source /opt/ros/jazzy/setup.bash \
  && colcon build --base-paths src --event-handlers console_direct- \
  && rm -rf build log
 
-# Services between rclpy nodes and embedded-runtime processes need Cyclone on both sides.
-# Inside one container the graph keeps DDS on loopback (the runtime's shipped file); to join
-# a ROS system on other hosts, mount your own Cyclone file (your NIC, one <Peer> per host) and
-# point CYCLONEDDS_URI at it (docs/node-graph.md, "Across machines").
-ENV RMW_IMPLEMENTATION=rmw_cyclonedds_cpp \
-    CYCLONEDDS_URI=file:///ws/src/arm_tools/arm_tools/config/cyclonedds-loopback.xml \
+# Discovery stays inside the container unless you say otherwise: to join a robot's network run
+# with -e ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (or ROS_STATIC_PEERS=host1;host2, or a Fast DDS
+# discovery server), the same ROS_DOMAIN_ID on every host, and --network host.
+ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
     ROS_DOMAIN_ID=42
 
 VOLUME ["/out"]
-CMD ["bash", "-c", "source /ws/install/setup.bash && ros2 launch arm_bringup swingup.launch.py bag:=/out/bag && ros2 run arm_tools armctl bag report /out/bag --out /out"]
+CMD ["bash", "-c", "source /ws/install/setup.bash && ros2 launch arm_bringup swingup.launch.py bag:=/out/bag && armctl bag report /out/bag --out /out"]

@@ -7,9 +7,9 @@ services:
       dockerfile: docker/Dockerfile
     image: arm-graph:jazzy
     environment:
-      RMW_IMPLEMENTATION: rmw_cyclonedds_cpp
       ROS_DOMAIN_ID: "42"
-      # Loopback inside the container. For other hosts: mount your own file and change this.
-      CYCLONEDDS_URI: file:///ws/src/arm_tools/arm_tools/config/cyclonedds-loopback.xml
+      # Discovery inside the container only. To reach other hosts: SUBNET (with
+      # network_mode: host) or ROS_STATIC_PEERS.
+      ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
     volumes:
       - ../out/docker:/out

@@ -1,4 +1,5 @@
-"""docker/: hadolint-clean, builds the workspace, no multicast (it cannot be built here)."""
+"""docker/: hadolint-clean, builds the workspace on apt's rclpy, discovery LOCALHOST (it cannot be
+built here: no Docker engine)."""
 
 from __future__ import annotations
 
@@ -29,18 +30,11 @@ def test_image_builds_the_workspace_and_runs_the_launch_file() -> None:
     text = (DOCKER / "Dockerfile").read_text()
     assert re.search(r"^FROM ros:jazzy-ros-base$", text, re.MULTILINE)
     assert "colcon build" in text and "ros2 launch arm_bringup swingup.launch.py" in text
-    assert "RMW_IMPLEMENTATION=rmw_cyclonedds_cpp" in text
+    # apt's rclpy on Jazzy's default RMW (Fast DDS); no second runtime, no Cyclone.
+    assert "cyclonedds" not in text.lower()
+    assert re.search(r"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST", text)
     compose = yaml.safe_load((DOCKER / "compose.yaml").read_text())
     service = compose["services"]["swingup"]
     assert service["build"]["dockerfile"] == "docker/Dockerfile"
-    assert service["environment"]["RMW_IMPLEMENTATION"] == "rmw_cyclonedds_cpp"
-
-
-def test_no_multicast_anywhere_in_docker_and_the_graph_packages() -> None:
-    paths = [*DOCKER.rglob("*"), ROOT / "README.md",
-             *(ROOT / "ros2_ws" / "src" / "arm_bringup").rglob("*"),
-             *(ROOT / "ros2_ws" / "src" / "arm_sim").rglob("*")]
-    for path in paths:
-        if path.is_file() and path.suffix in ("", ".md", ".xml", ".yaml", ".py", ".txt"):
-            text = path.read_text(errors="replace")
-            assert not re.search(r"AllowMulticast>\s*(true|default)", text, re.IGNORECASE), path
+    assert service["environment"]["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert "RMW_IMPLEMENTATION" not in service["environment"]
