@@ -9,8 +9,9 @@ Writing::
         bag.write("/joint_states", t_ns, msg)             # an rclpy message, or CDR bytes
         bag.flush()                                       # on disk now (also every second)
 
-``msg`` may be an rclpy message (serialized with ``rclpy.serialization``), a rosbags message
-(serialized with ``arm_tools.interfaces.typestore()``), or already-serialized CDR bytes.
+``msg`` may be an rclpy message (serialized by rclpy, then brought to its exact length with
+zero padding, see ``canonical_cdr``), a rosbags message (serialized with
+``arm_tools.interfaces.typestore()``), or CDR bytes (stored as given).
 ``qos`` is an ``rclpy.qos.QoSProfile`` or a list of them (the publishers' offered profiles).
 Each topic is stored with its message definition (``ros2msg``), RIHS01 type hash and offered
 QoS profile(s) (metadata version 9), so ``ros2 bag info``/``play`` and Foxglove open it.
@@ -117,13 +118,29 @@ def from_bag_qos(qos: Qos) -> QoSProfile:
     )
 
 
-def _serialize_any(msg: Any) -> bytes:
+def canonical_cdr(raw: bytes, type_name: str) -> bytes:
+    """``raw`` re-encoded by rosbags: exactly the message's length, zero padding.
+
+    Why: on the Jazzy wheels (rmw_fastrtps_cpp) ``rclpy.serialization.serialize_message``
+    returns the *estimated* buffer length, e.g. 60 bytes for a JointState that is 52 bytes on
+    the wire, with uninitialized memory in the padding and the tail; rosbags (and so every
+    reader of the project's bags) rejects such a record ("CDR message size mismatch").
+    """
+    store = interfaces.typestore()
+    msgdef = store.get_msgdef(type_name)
+    little = bool(raw[1])
+    decode = msgdef.deserialize_cdr_le if little else msgdef.deserialize_cdr_be
+    message, _end = decode(raw[4:], 0, msgdef.cls, store)
+    return bytes(store.serialize_cdr(message, type_name, little_endian=little))
+
+
+def _serialize_any(msg: Any, type_name: str) -> bytes:
     if isinstance(msg, bytes | bytearray | memoryview):
-        return bytes(msg)
+        return bytes(msg)  # stored as given (e.g. received from the wire)
     if is_message(msg):
         from rclpy.serialization import serialize_message
 
-        return bytes(serialize_message(msg))
+        return canonical_cdr(bytes(serialize_message(msg)), type_name)
     msgtype = getattr(msg, "__msgtype__", None)
     if msgtype:  # a rosbags message
         return bytes(interfaces.typestore().serialize_cdr(msg, msgtype))
@@ -185,7 +202,7 @@ class BagWriter:
         connection = self._connections.get(topic)
         if connection is None:
             raise KeyError(f"topic {topic!r} was not added to the bag (add_topic first)")
-        self._writer.write(connection, int(t_ns), _serialize_any(msg))
+        self._writer.write(connection, int(t_ns), _serialize_any(msg, self._types[topic]))
         self._dirty = True
         if time.monotonic() - self._last_flush >= self._flush_period:
             self.flush()
@@ -244,10 +261,10 @@ class BagReader:
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"no bag at {str(self.path)!r}")
-        self._reader = Reader(self.path)
         try:
+            self._reader = Reader(self.path)
             self._reader.open()
-        except ReaderError as exc:
+        except (ReaderError, FileNotFoundError) as exc:
             hint = "" if (self.path / "metadata.yaml").exists() or not self.path.is_dir() else (
                 " (no metadata.yaml: if its recorder crashed, try 'armctl bag recover')")
             raise BagError(f"cannot read the bag at {str(self.path)!r}: {exc}{hint}") from exc
