@@ -21,10 +21,11 @@ setup(
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",
-    description="Parameters, URDF, launch files and the embedded launcher of the arm graph",
+    description="Parameters, URDF, launch files, the launcher and the recorder of the arm graph",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": ["graph_recorder = arm_bringup.recorder_node:main"],
+        "console_scripts": ["graph_recorder = arm_bringup.recorder_node:main",
+                            "graph_container = arm_bringup.compose:main"],
         "armctl.verbs": ["launch = arm_bringup.launcher:register_launch"],
         "armctl.bag_verbs": ["report = arm_bringup.cli:add_report"],
     },

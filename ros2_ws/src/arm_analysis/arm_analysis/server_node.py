@@ -28,8 +28,9 @@ Key = tuple[str, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
 class ControllabilityServer(Node):
-    def __init__(self) -> None:
-        super().__init__("controllability_server")
+    def __init__(self, **node_options: Any) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) for composition
+        super().__init__("controllability_server", **node_options)
         descriptor = ParameterDescriptor(
             description="model used when a request's model is empty (preset or YAML path)")
         self.model = str(self.declare_parameter("model", "lai2011_table1", descriptor).value)

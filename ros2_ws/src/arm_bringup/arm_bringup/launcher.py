@@ -1,8 +1,11 @@
 """``armctl launch <pkg> <graph>``: the project's launcher of a graph of :mod:`arm_bringup.graph`.
 
-Each node runs as its own process (``armctl run``'s resolution, own process group, logs in
+Each node runs as its own process (the ``ros2 run`` layout, own process group, logs in
 ``OUT/logs/<node>.log``) with the graph's parameters file plus ``--set NODE.PARAM=VALUE``
-overrides. The run ends when the recorder stops (balance held for ``--hold`` s or
+overrides; with ``--compose`` all nodes run in one process (``graph_container``, one executor,
+log ``OUT/logs/graph_container.log``) with those merged into ``OUT/params.yaml``. Discovery
+stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the caller set a
+range. The run ends when the recorder stops (balance held for ``--hold`` s or
 ``max_sim_time``), when ``--timeout`` s of wall time pass, on Ctrl-C, or when a node dies;
 then ``OUT/summary.json`` (``armctl episode``'s bag keys) and PNG plots are made from the bag.
 Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad arguments.
@@ -27,6 +30,8 @@ from arm_tools.launch import ProcessGroup, local_discovery, node_command
 
 from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
 from arm_bringup.report import HEADLINE, report
+
+CONTAINER = "graph_container"   # arm_bringup.compose
 
 
 def _overrides(items: list[str] | None, graph: tuple[NodeSpec, ...]) -> dict[str, list[str]]:
@@ -63,7 +68,7 @@ def _sim_factor(log: Path, fallback: float) -> float:
 
 
 def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
-              sets: list[str] | None = None, plots: bool = True) -> int:
+              sets: list[str] | None = None, plots: bool = True, compose: bool = False) -> int:
     if package != PACKAGE or graph_name not in GRAPHS:
         raise ValueError(f"no graph {graph_name!r} in package {package!r}; known: "
                          f"{[f'{PACKAGE} {g}' for g in GRAPHS]}")
@@ -90,30 +95,48 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     popens: dict[str, subprocess.Popen[Any]] = {}
     started = time.monotonic()
     outcome = "timeout"
+    sim_log = out / "logs" / "sim_node.log"
     with ProcessGroup(env) as group:
-        for spec in graph:
-            log = open(out / "logs" / f"{spec.name}.log", "w")  # noqa: SIM115 - closed below
+        if compose:
+            # One process: the graph file with the --set values merged in, read by every node.
+            merged = out / "params.yaml"
+            merged.write_text(yaml.safe_dump({
+                spec.name: {"ros__parameters": _node_params(params, spec.name,
+                                                            extra.get(spec.name, []))}
+                for spec in graph}, sort_keys=False))
+            sim_log = out / "logs" / f"{CONTAINER}.log"
+            log = open(sim_log, "w")  # noqa: SIM115 - closed below
             logs.append(log)
-            argv = node_command(spec.package, spec.executable,
-                                ["--ros-args", "-r", f"__node:={spec.name}",
-                                 "--params-file", str(params),
-                                 *[a for p in extra.get(spec.name, []) for a in ("-p", p)]])
-            popens[spec.name] = group.start(spec.name, argv, stdout=log, stderr=log)
-        print(f"armctl launch: started {[s.name for s in graph]} (logs in {out / 'logs'})",
-              flush=True)
+            argv = node_command(PACKAGE, CONTAINER, [graph_name, "--ros-args", "--params-file",
+                                                     str(merged)])
+            popens[CONTAINER] = group.start(CONTAINER, argv, stdout=log, stderr=log)
+            names = [f"{CONTAINER}({', '.join(s.name for s in graph)})"]
+        else:
+            for spec in graph:
+                log = open(out / "logs" / f"{spec.name}.log", "w")  # noqa: SIM115 - closed below
+                logs.append(log)
+                argv = node_command(spec.package, spec.executable,
+                                    ["--ros-args", "-r", f"__node:={spec.name}",
+                                     "--params-file", str(params),
+                                     *[a for p in extra.get(spec.name, []) for a in ("-p", p)]])
+                popens[spec.name] = group.start(spec.name, argv, stdout=log, stderr=log)
+            names = [s.name for s in graph]
+        print(f"armctl launch: started {names} (logs in {out / 'logs'})", flush=True)
+        ender = CONTAINER if compose else recorder.name
         try:
             first = group.wait_any(timeout_s)
+            code = None if first is None else group.returncodes()[first]
             if first is None:
                 outcome = "timeout"
-            elif first == recorder.name:
+            elif first == ender and code == 0:
                 outcome = "recorder finished"
             else:
-                outcome = f"node {first!r} exited with code {group.returncodes()[first]}"
+                outcome = f"{first!r} exited with code {code}"
         except KeyboardInterrupt:
             outcome = "interrupted"
-        if recorder.name in group.running():
+        if ender in group.running():
             # The recorder first, so it writes what it holds before the others go away.
-            proc = popens[recorder.name]
+            proc = popens[ender]
             os.killpg(proc.pid, signal.SIGINT)
             with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(10.0)      # stop_all escalates if it hangs
@@ -142,9 +165,10 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         "control_dt": 1.0 / float(sim.get("rate_hz", 1000.0)),
         "diverged_at": None, "wall_time_s": wall,
         # The sim's own count (its statistics line); the launch's wall time includes start-up.
-        "real_time_factor": _sim_factor(out / "logs" / "sim_node.log",
+        "real_time_factor": _sim_factor(sim_log,
                                         summary["duration_s"] / max(wall, 1e-9)),
         "lockstep": bool(sim.get("lockstep", False)), "outcome": outcome,
+        "composed": compose,
     })
     from arm_controller.episode import write_json
 
@@ -167,9 +191,12 @@ def register_launch(sub: Any) -> None:
     parser.add_argument("--set", dest="sets", action="append", metavar="NODE.PARAM=VALUE",
                         help="override one node parameter (repeatable)")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--compose", action="store_true",
+                        help="all nodes in one process on one executor (graph_container): "
+                        "several times faster in lockstep; one log, logs/graph_container.log")
 
     def run(args: argparse.Namespace) -> int:
         return run_graph(args.package, args.graph, args.out, args.timeout, args.hold,
-                         args.sets, plots=not args.no_plots)
+                         args.sets, plots=not args.no_plots, compose=args.compose)
 
     parser.set_defaults(func=run)

@@ -48,8 +48,9 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 
 
 class RecorderNode(Node):
-    def __init__(self) -> None:
-        super().__init__("graph_recorder")
+    def __init__(self, **node_options: Any) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) for composition
+        super().__init__("graph_recorder", **node_options)
         p = {}
         for name, (default, text) in PARAMETERS.items():
             descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
@@ -104,6 +105,10 @@ class RecorderNode(Node):
             self.bag.flush()
             self._last_flush = now
 
+    def on_exit(self) -> None:
+        """Write what is held and close the bag (a signal, or the graph shutting down)."""
+        self.finish("shut down")
+
     def finish(self, reason: str) -> None:
         if self.done:
             return
@@ -117,7 +122,7 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     return run_node(RecorderNode, args, "graph_recorder", done=lambda node: node.done,
-                    on_exit=lambda node: node.finish("shut down"),
+                    on_exit=RecorderNode.on_exit,
                     usage_errors=(ValueError, FileExistsError, FileNotFoundError))
 
 

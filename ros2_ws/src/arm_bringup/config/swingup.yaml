@@ -31,6 +31,7 @@ swingup:
     torque_limits: [30.0, 40.0]
     status_rate_hz: 50.0
     compute_time_in_status: true
+    wait_for_recorder: true      # the first command waits until graph_recorder listens
     lai2011:
       policy: latched
       eta1: 0.58

@@ -25,7 +25,7 @@ import numpy as np
 from arm_interfaces.msg import ControllerStatus
 from arm_model import ArmModel
 from arm_tools.node_main import run_node
-from arm_tools.wire import Float64ArrayCodec, JointStateDecoder
+from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, serialize_canonical
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -41,13 +41,17 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "torque_limits": ([], "controller saturation per active joint (N m); empty = none"),
     "status_rate_hz": (50.0, "status rate in state time (Hz), besides every transition"),
     "compute_time_in_status": (True, "false writes 0: lockstep bags become bit-identical"),
+    "wait_for_recorder": (False, "answer the first state only once a recorder listens to the "
+                          "commands and the status (lockstep: its bag then starts at t = 0)"),
 }
+SETTLE_S = 0.5   # a writer sees a match before the reader does: wait this long after it
 _STAMP = struct.Struct("<iI")   # a JointState's header stamp, right after the CDR header
 
 
 class SwingupNode(Node):
-    def __init__(self) -> None:
-        super().__init__("swingup")
+    def __init__(self, **node_options: Any) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) for composition
+        super().__init__("swingup", **node_options)
         p = {name: self._declare(name, default, text)
              for name, (default, text) in PARAMETERS.items()}
         for key in ("model", "controller"):
@@ -58,9 +62,9 @@ class SwingupNode(Node):
                 isinstance(v, bool) or not isinstance(v, int | float) for v in limits_value)):
             raise ValueError(f"parameter torque_limits must be a list of numbers "
                              f"(got {limits_value!r})")
-        if not isinstance(p["compute_time_in_status"], bool):
-            raise ValueError(f"parameter compute_time_in_status must be true or false "
-                             f"(got {p['compute_time_in_status']!r})")
+        for key in ("compute_time_in_status", "wait_for_recorder"):
+            if not isinstance(p[key], bool):
+                raise ValueError(f"parameter {key} must be true or false (got {p[key]!r})")
         self.model = ArmModel.from_source(p["model"])
         name = p["controller"]
         limits = [float(v) for v in limits_value] if limits_value else None
@@ -91,6 +95,12 @@ class SwingupNode(Node):
         self.commands = Float64ArrayCodec()
         self.create_subscription(JointState, "/joint_states", self._on_state,
                                  QoSProfile(depth=1), raw=True)
+        # Until the recorder is matched, the newest state waits here (the sim waits for its
+        # command in lockstep), so the recorder sees every command from t = 0 on.
+        self._held: bytes | None = None
+        self._matched_at = math.inf
+        self._gate = (self.create_timer(0.02, self._check_recorder)
+                      if p["wait_for_recorder"] else None)
         self.get_logger().info(f"controller {name!r} on {self.model.params.name} "
                                f"(active joints {list(self.model.active_joints)}), "
                                f"parameters {overrides or 'default'}")
@@ -138,7 +148,28 @@ class SwingupNode(Node):
             return None
         return t, position, velocity
 
+    def _check_recorder(self) -> None:
+        now = time.monotonic()
+        # The sim and the recorder take the commands; the recorder takes the status.
+        if (self.command_pub.get_subscription_count() < 2
+                or self.status_pub.get_subscription_count() < 1):
+            self._matched_at = math.inf
+            return
+        if self._matched_at == math.inf:
+            self._matched_at = now
+        if now - self._matched_at < SETTLE_S or self._gate is None:
+            return
+        self._gate.cancel()
+        self.destroy_timer(self._gate)
+        self._gate = None
+        held, self._held = self._held, None
+        if held is not None:
+            self._on_state(held)
+
     def _on_state(self, data: bytes) -> None:
+        if self._gate is not None:
+            self._held = bytes(data)
+            return
         state = self._state(data)
         if state is None:
             return
@@ -162,7 +193,8 @@ class SwingupNode(Node):
             compute_time=elapsed if self.with_compute_time else 0.0)
         sec, nanosec = _STAMP.unpack(stamp_bytes)   # the state's own stamp
         msg.header.stamp = Time(sec=sec, nanosec=nanosec)
-        self.status_pub.publish(msg)
+        # Zeroed CDR padding: the same status gives the same bytes in every run (bags).
+        self.status_pub.publish(serialize_canonical(msg))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -72,8 +72,9 @@ def _stamp(t_ns: int) -> Time:
 
 
 class SimNode(Node):
-    def __init__(self) -> None:
-        super().__init__("sim_node")
+    def __init__(self, **node_options: Any) -> None:
+        # node_options: rclpy Node keywords (cli_args, context, ...) for composition
+        super().__init__("sim_node", **node_options)
         p = {}
         for name, (default, text) in PARAMETERS.items():
             descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
@@ -140,6 +141,11 @@ class SimNode(Node):
             self._stamp0 = self.get_clock().now().nanoseconds
             self.schedule.restart(self._wall_start, 0)
             self._publish()
+
+    def on_exit(self) -> None:
+        """The statistics line, once, on the way out (after a signal too)."""
+        if self.started:
+            self.get_logger().info(self.statistics())
 
     def _subscribers(self) -> int:
         return int(self.joint_pub.get_subscription_count())
@@ -270,14 +276,9 @@ class SimNode(Node):
         return response
 
 
-def _log_statistics(node: SimNode) -> None:
-    if node.started:
-        node.get_logger().info(node.statistics())
-
-
 def main(args: list[str] | None = None) -> int:
     # SimError and arm_model errors (bad parameters): exit code 2
-    return run_node(SimNode, args, "sim_node", on_exit=_log_statistics)
+    return run_node(SimNode, args, "sim_node", on_exit=SimNode.on_exit)
 
 
 if __name__ == "__main__":

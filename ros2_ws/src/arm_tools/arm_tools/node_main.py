@@ -30,7 +30,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from types import FrameType, TracebackType
 from typing import Any, TypeVar
@@ -96,7 +96,8 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 N = TypeVar("N")
 EXIT_USAGE = 2
 SLICE_S = 0.1            # longest time between two looks at the stop flag
-EXECUTORS = ("single", "events")
+EXECUTORS = ("events", "single")
+DEFAULT_EXECUTOR = "events"   # judged by tests/test_executors.py (timers, services, sim time)
 
 
 class StopRequest:
@@ -142,16 +143,24 @@ def init(args: list[str] | None = None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
 
 
-def make_executor(kind: str = "single") -> Executor:
-    """``single``: rclpy's SingleThreadedExecutor; ``events``: rclpy.experimental's
-    EventsExecutor (C++ event queue, several times the round trips per second)."""
-    if kind == "single":
-        return SingleThreadedExecutor()
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
+def make_executor(kind: str | None = None) -> Executor:
+    """``events``: rclpy.experimental's EventsExecutor (C++ event queue, several times the
+    round trips per second of the other); ``single``: rclpy's SingleThreadedExecutor.
 
+    ``None`` means ``$ARM_EXECUTOR``, else :data:`DEFAULT_EXECUTOR`. An rclpy without the
+    EventsExecutor (older than Jazzy's 7.1 line) gets the SingleThreadedExecutor.
+    """
+    kind = kind or os.environ.get("ARM_EXECUTOR") or DEFAULT_EXECUTOR
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS} (got {kind!r}; from "
+                         f"ARM_EXECUTOR or the caller)")
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            return SingleThreadedExecutor()
         return EventsExecutor()
-    raise ValueError(f"executor must be one of {EXECUTORS} (got {kind!r})")
+    return SingleThreadedExecutor()
 
 
 def spin_until(executor: Executor, stop: StopRequest,
@@ -165,21 +174,38 @@ def spin_until(executor: Executor, stop: StopRequest,
 def run_node(make_node: Callable[[], N], args: list[str] | None, name: str, *,
              done: Callable[[N], bool] | None = None,
              on_exit: Callable[[N], None] | None = None,
-             executor: str = "single",
+             executor: str | None = None,
              usage_errors: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError),
              ) -> int:
     """Run one node until SIGINT/SIGTERM or ``done(node)``; returns the process exit code.
 
     ``on_exit(node)`` runs before the node is destroyed, after a signal too.
     """
+    return run_nodes([make_node], args, name,
+                     done=None if done is None else (lambda nodes: done(nodes[0])),
+                     on_exit=on_exit, executor=executor, usage_errors=usage_errors)
+
+
+def run_nodes(make_nodes: Sequence[Callable[[], N]], args: list[str] | None, name: str, *,
+              done: Callable[[list[N]], bool] | None = None,
+              on_exit: Callable[[N], None] | None = None,
+              executor: str | None = None,
+              usage_errors: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError),
+              ) -> int:
+    """Several nodes in this process on one executor (composition), built in order, until
+    SIGINT/SIGTERM or ``done(nodes)``; ``on_exit(node)`` runs for each, in reverse order,
+    before any is destroyed. ``name`` is the logger of usage errors. Returns the exit code.
+    """
     with stop_on_signals() as stop:
         if _early_signal:   # raised during the imports but swallowed there
             return 0
         init(args)
+        nodes: list[Any] = []
         try:
             stop.interruptible = True
             try:
-                node = make_node()
+                for make in make_nodes:
+                    nodes.append(make())
             except KeyboardInterrupt:
                 return 0
             except usage_errors as exc:
@@ -193,19 +219,22 @@ def run_node(make_node: Callable[[], N], args: list[str] | None, name: str, *,
                 raise
             finally:
                 stop.interruptible = False
-            ros_node: Any = node
             ex = make_executor(executor)
-            ex.add_node(ros_node)
+            for node in nodes:
+                ex.add_node(node)
             try:
-                spin_until(ex, stop, None if done is None else (lambda: done(node)))
+                spin_until(ex, stop, None if done is None else (lambda: done(nodes)))
             except ExternalShutdownException:
                 pass
             finally:
                 if on_exit is not None:
-                    on_exit(node)
-                ex.remove_node(ros_node)
+                    for node in reversed(nodes):
+                        on_exit(node)
+                for node in nodes:
+                    ex.remove_node(node)
                 ex.shutdown(timeout_sec=1.0)
-                ros_node.destroy_node()
         finally:
+            for node in nodes:
+                node.destroy_node()
             rclpy.try_shutdown()
     return 0

@@ -8,14 +8,23 @@ sends such bytes as they are and a ``raw=True`` subscription hands samples over 
 A sample that does not fit a template (another publisher's names, frame_id or layout) goes
 through ``rclpy.serialization.deserialize_message``, so any valid message is understood.
 
+The RMW's serializer leaves CDR's alignment padding as it finds it in memory (measured: Fast
+DDS writes stale bytes there), so two processes serialize the same message to different bytes.
+:func:`zero_padding` clears it; every template here is cleared, and so are messages a node
+serializes itself (``serialize_canonical``). That keeps recorded bags byte-identical between
+runs and lets the decoder's byte comparison work across processes.
+
 Used by ``arm_sim``'s sim_node (states out, commands in) and ``arm_controller``'s swingup
-(states in, commands out); it needs rclpy and the message packages only.
+(states in, commands out, status); it needs rclpy and the message packages only.
 """
 
 from __future__ import annotations
 
+import importlib
+import re
 import struct
 from collections.abc import Sequence
+from functools import cache
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -29,6 +38,91 @@ _MARK_SEC, _MARK_NSEC = 0x12345678, 0x2ABCDEF
 _STAMP = struct.Struct("<iI")   # builtin_interfaces/Time right after the 4-byte CDR header
 _STAMP_OFFSET = 4
 _MAX_FAST_LENGTH = 64
+
+
+_PRIMITIVE_SIZES = {"boolean": 1, "octet": 1, "byte": 1, "char": 1, "uint8": 1, "int8": 1,
+                    "int16": 2, "uint16": 2, "int32": 4, "uint32": 4, "float": 4,
+                    "int64": 8, "uint64": 8, "double": 8}
+_SEQUENCE = re.compile(r"^sequence<(.+?)(?:, ?\d+)?>$")
+_ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
+
+
+@cache
+def _message_fields(type_name: str) -> tuple[str, ...]:
+    """Field types, in order, of ``pkg/Type`` (rosidl's spelling in nested fields)."""
+    package, _, name = type_name.partition("/")
+    cls = getattr(importlib.import_module(f"{package}.msg"), name.rpartition("/")[2])
+    return tuple(cls.get_fields_and_field_types().values())
+
+
+def _type_name(msg_type: type) -> str:
+    module = msg_type.__module__.split(".")[0]
+    return f"{module}/{msg_type.__name__}"
+
+
+class _Walker:
+    """Walks XCDR1 (little endian; alignment counted from after the 4-byte header), zeroing
+    every padding byte on the way."""
+
+    def __init__(self, buf: bytearray) -> None:
+        self.buf = buf
+        self.pos = 4
+
+    def align(self, n: int) -> None:
+        end = 4 + (self.pos - 4 + n - 1) // n * n
+        self.buf[self.pos:end] = bytes(end - self.pos)
+        self.pos = end
+
+    def count(self) -> int:
+        self.align(4)
+        (value,) = struct.unpack_from("<I", self.buf, self.pos)
+        self.pos += 4
+        return int(value)
+
+    def value(self, field_type: str) -> None:
+        size = _PRIMITIVE_SIZES.get(field_type)
+        if size is not None:
+            self.align(size)
+            self.pos += size
+        elif field_type == "string" or field_type.startswith("string<"):
+            length = self.count()             # includes the terminating NUL
+            self.pos += length
+        elif (match := _SEQUENCE.match(field_type)) is not None:
+            self.elements(match.group(1), self.count())
+        elif (match := _ARRAY.match(field_type)) is not None:
+            self.elements(match.group(1), int(match.group(2)))
+        elif "/" in field_type:
+            for member in _message_fields(field_type):
+                self.value(member)
+        else:
+            raise ValueError(f"zero_padding: field type {field_type!r} is not supported "
+                             f"(wstring and friends are not used by the arm's messages)")
+
+    def elements(self, element_type: str, n: int) -> None:
+        size = _PRIMITIVE_SIZES.get(element_type)
+        if size is None:
+            for _ in range(n):
+                self.value(element_type)
+        elif n:
+            self.align(size)
+            self.pos += size * n
+
+
+def zero_padding(data: bytes, msg_type: type) -> bytes:
+    """``data`` (a serialized ``msg_type``) with every alignment padding byte set to 0."""
+    if data[:2] not in (b"\0\x01", b"\0\x03"):   # CDR / PL_CDR little endian
+        raise ValueError(f"zero_padding: not little-endian CDR (header {data[:4].hex()})")
+    buf = bytearray(data)
+    walker = _Walker(buf)
+    for field_type in _message_fields(_type_name(msg_type)):
+        walker.value(field_type)
+    buf[walker.pos:] = bytes(len(buf) - walker.pos)   # trailing alignment to 4
+    return bytes(buf)
+
+
+def serialize_canonical(msg: Any) -> bytes:
+    """``serialize_message`` with the padding zeroed: the same message, the same bytes."""
+    return zero_padding(serialize_message(msg), type(msg))
 
 
 def _sentinel_offsets(raw: bytes, count: int) -> list[int]:
@@ -50,7 +144,7 @@ class JointStateEncoder:
         fill = [_SENTINEL] * n
         msg = JointState(name=list(names), position=fill, velocity=fill, effort=fill)
         msg.header.stamp = Time(sec=_MARK_SEC, nanosec=_MARK_NSEC)
-        raw = serialize_message(msg)
+        raw = serialize_canonical(msg)
         if raw[_STAMP_OFFSET:_STAMP_OFFSET + 8] != _STAMP.pack(_MARK_SEC, _MARK_NSEC):
             raise RuntimeError("JointState template: the stamp is not where CDR puts it")
         found = _sentinel_offsets(raw, 3 * n)
@@ -115,7 +209,7 @@ class Float64ArrayCodec:
     def _template(self, m: int) -> tuple[bytes, int, struct.Struct]:
         found = self._templates.get(m)
         if found is None:
-            raw = serialize_message(Float64MultiArray(data=[_SENTINEL] * m))
+            raw = serialize_canonical(Float64MultiArray(data=[_SENTINEL] * m))
             # With no values there is no sentinel: the data starts after the count.
             offset = _sentinel_offsets(raw, 1)[0] if m else len(raw)
             found = (raw, offset, struct.Struct(f"<{m}d"))
