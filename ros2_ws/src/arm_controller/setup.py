@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["py.typed"]},
+    package_data={package_name: ["py.typed", "plans/*.npz"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -23,6 +23,7 @@ setup(
         "armctl.verbs": [
             "episode = arm_controller.cli:register_episode",
             "sweep = arm_controller.cli:register_sweep",
+            "plan = arm_controller.plan_cli:register_plan",
         ],
         "armctl.reproducers": [
             "lai2011 = arm_controller.reproduce:main",

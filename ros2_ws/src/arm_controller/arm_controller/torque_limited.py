@@ -40,17 +40,16 @@ no special kick: it *is* the start of the plan. The law is deterministic (no ran
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import control
 import numpy as np
-import scipy.sparse as sp
 from arm_model import ArmModel, fast3, rigid, wrap_angle
 from numpy.typing import NDArray
-from scipy.sparse.linalg import spsolve
 
+from . import torque_limited_plans as plans
 from .base import (
     Array,
     BatchLaw,
@@ -120,6 +119,8 @@ class SwingUpPlan:
     goal: Array         # (6,) the upright reached at t = K dt (angles multiples of 2 pi)
     bounds: Array       # (2,) |u| <= bounds was imposed on the plan
     defect: float       # largest multiple-shooting defect left by the solver
+    knots: Array        # (N+1, 6) the collocation knots (x = their resampling at dt)
+    knot_u: Array       # (N, 2) the torque held over each knot interval
 
     @property
     def duration(self) -> float:
@@ -173,6 +174,9 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
     Levenberg-Marquardt with the exact sparse Jacobian (complex step).
     Returns the knots (N+1, 6), the torques (N, 2) and the largest defect.
     """
+    import scipy.sparse as sp  # planning only: kept off the import path
+    from scipy.sparse.linalg import spsolve
+
     c = model.coefficients
     n_int = u_guess.shape[0]
     h = duration / n_int
@@ -182,7 +186,7 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
     k_idx = np.arange(n_int)
     r6 = 6 * k_idx[:, None] + np.arange(6)[None, :]
 
-    def assemble(xf: Array, w: Array, jac: bool) -> tuple[Array, sp.csr_matrix | None]:
+    def assemble(xf: Array, w: Array, jac: bool) -> tuple[Array, Any]:
         xs = np.vstack([x_start, xf, x_goal])
         th = np.tanh(w)
         u = bounds * th
@@ -264,6 +268,8 @@ def _discrete_lqr(model: ArmModel, q_weight: Array, r_weight: Array,
                   dt: float) -> tuple[Array, Array]:
     """Discrete-time LQR (K, P) at the upright for the ZOH sampling dt (Lai 2011 eqs. (21)-(24)
     with the continuous model discretized, since the controller runs sampled)."""
+    import control  # planning only: a slow import
+
     a, b = model.linearize()
     sysd = control.c2d(control.ss(a, b, np.eye(6), np.zeros((6, 2))), dt)
     k, p, _ = control.dlqr(sysd.A, sysd.B, q_weight, r_weight)
@@ -304,10 +310,15 @@ _CANDIDATES: tuple[tuple[float, float], ...] = tuple(
     for gain in (10.0, 2.0, 5.0, 20.0, 50.0, 100.0))
 
 
+_KNOT_DT = 0.05
+_TOLERANCE = 1e-3
+
+
 def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_track: Array,
-                  p_final: Array, knot_dt: float = 0.05,
+                  p_final: Array, knot_dt: float = _KNOT_DT,
                   candidates: Sequence[tuple[float, float]] = _CANDIDATES,
-                  tolerance: float = 1e-3) -> SwingUpPlan:
+                  tolerance: float = _TOLERANCE,
+                  progress: Callable[[int], object] | None = None) -> SwingUpPlan:
     """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
 
     Each candidate (k, T) takes the first T s of the ``pumping_guess`` trajectory with gain k,
@@ -351,6 +362,8 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
                                      iterations=40)
         if best is None or defect < best[2]:
             best = (knots, u, defect, duration)
+        if progress is not None:
+            progress(1)
         if defect < tolerance:
             break
     assert best is not None
@@ -359,19 +372,23 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
         raise ControllerError(f"torque_limited: no swing-up plan within torque bounds "
                               f"{bounds.tolist()} N m (best defect {defect:.2e}); raise the "
                               "torque limits or 'margin'")
-    # Resample at dt: integrate every interval from its knot (the defects are ~0, so the
-    # pieces join up).
     sub = round(knot_dt / dt)
-    x = knots[:-1].copy()
-    pieces = np.empty((u.shape[0], sub, 6))
-    for s in range(sub):
-        pieces[:, s] = x
-        x = _rk4(model.coefficients, x, u, dt)
-    x_ref = pieces.reshape(-1, 6)
+    x_ref = resample(model, knots, u, dt, sub)
     u_ref = np.repeat(u, sub, axis=0)
     k = tvlqr(model, x_ref, u_ref, dt, q_track, r_track, p_final)
     return SwingUpPlan(dt=dt, x=x_ref, u=u_ref, gains=k, goal=knots[-1], bounds=bounds,
-                       defect=defect)
+                       defect=defect, knots=knots, knot_u=u)
+
+
+def resample(model: ArmModel, knots: Array, u: Array, dt: float, substeps: int) -> Array:
+    """The plan at dt: every knot interval integrated from its knot with ``substeps`` RK4
+    steps of dt under its torque (the defects are ~0, so the pieces join up); (N substeps, 6)."""
+    x = knots[:-1].copy()
+    pieces = np.empty((u.shape[0], substeps, 6))
+    for j in range(substeps):
+        pieces[:, j] = x
+        x = _rk4(model.coefficients, x, u, dt)
+    return pieces.reshape(-1, 6)
 
 
 def estimate_roa_level(model: ArmModel, gain: Array, p: Array, limits: Array,
@@ -426,46 +443,120 @@ def _positive(params: Mapping[str, Any], key: str, upper: float = math.inf) -> f
     return value
 
 
-class _Setup:
-    """Everything computed once per (model, limits, parameters): gains, plan, ROA level."""
+#: controller parameters that the stored plan and gains depend on (part of the plan key)
+_PLAN_PARAMS = ("margin", "plan_dt", "q_track", "r_track", "q_balance", "r_balance",
+                "q_hanging", "r_hanging", "roa_level")
 
-    def __init__(self, model: ArmModel, params: Mapping[str, Any], limits: Array) -> None:
+
+class _Setup:
+    """Everything computed once per (model, limits, parameters): gains, plan, ROA level.
+
+    Taken from a stored plan when there is a valid one (shipped with the package or cached,
+    :mod:`arm_controller.torque_limited_plans`); otherwise planned here (with a progress
+    line) and cached, unless ``plan_source`` is ``stored``.
+    """
+
+    def __init__(self, model: ArmModel, params: Mapping[str, Any], limits: Array,
+                 replan: bool = False) -> None:
         self.model = model
-        margin = _positive(params, "margin", 1.0)
-        dt = _positive(params, "plan_dt", 0.01)
         self.exit_factor = _positive(params, "exit_factor")
         self.start_angle = _positive(params, "start_angle_tol")
         self.start_rate = _positive(params, "start_rate_tol")
         self.abort = _positive(params, "abort_angle")
+        source = params["plan_source"]
+        if source not in ("auto", "stored"):
+            raise ControllerError(f"plan_source must be 'auto' or 'stored' (got {source!r})")
+        self.limits = limits
+        settings = self._settings(params)
+        self.key = plans.plan_key(model, limits, settings)
+        found = None if replan else plans.find(self.key, model)
+        if found is None:
+            if source == "stored":
+                raise ControllerError(
+                    f"plan_source=stored: no stored torque_limited plan for model "
+                    f"{model.params.name!r}, limits {limits.tolist()} and these parameters "
+                    f"(key {self.key}; looked in {plans.SHIPPED_DIR} and {plans.cache_dir()}); "
+                    f"build it with `armctl plan --preset {model.params.name} "
+                    f"--torque-limit {','.join(f'{v:g}' for v in limits)}` or set "
+                    "plan_source=auto")
+            stored = self._compute(model, settings, limits)
+            self.plan_file = plans.cache_dir() / f"plan-{self.key}.npz"
+            try:
+                plans.save(self.plan_file, stored)
+            except OSError as exc:     # a read-only cache is not fatal: plan next time again
+                print(f"torque_limited: cannot cache the plan in {self.plan_file}: {exc}",
+                      file=sys.stderr)
+        else:
+            stored, self.plan_file = found
+        self.stored = stored
+        self.k_bal, self.p_bal, self.k_hang = stored.k_bal, stored.p_bal, stored.k_hang
+        self.plan = SwingUpPlan(dt=stored.dt, x=stored.x, u=stored.u, gains=stored.gains,
+                                goal=stored.goal, bounds=stored.bounds, defect=stored.defect,
+                                knots=stored.knots, knot_u=stored.knot_u)
+        self.roa = stored.roa
+        self.hanging = np.concatenate([_HANGING, np.zeros(3)])
+        self._tables: _Tables | None = None
+
+    @staticmethod
+    def _settings(params: Mapping[str, Any]) -> dict[str, Any]:
+        """The validated parameters that enter the plan, plus the planner's own settings."""
+        level = params["roa_level"]
+        return {"margin": _positive(params, "margin", 1.0),
+                "plan_dt": _positive(params, "plan_dt", 0.01),
+                **{name: np.diag(_diag(params[name], size, name)).tolist()
+                   for name, size in (("q_track", 6), ("r_track", 2), ("q_balance", 6),
+                                      ("r_balance", 2), ("q_hanging", 6), ("r_hanging", 2))},
+                "roa_level": None if level is None else
+                _positive({"roa_level": level}, "roa_level"),
+                "knot_dt": _KNOT_DT, "tolerance": _TOLERANCE,
+                "candidates": [v for pair in _CANDIDATES for v in pair]}
+
+    def _compute(self, model: ArmModel, settings: Mapping[str, Any],
+                 limits: Array) -> plans.StoredPlan:
+        import control  # planning only: a slow import
+        from tqdm import tqdm
+
+        dt = settings["plan_dt"]
         e0 = model.upright_energy
         # No finite limits: plan as if each joint had E0 N m (a natural scale of the arm).
-        self.limits = limits
         planning = np.where(np.isfinite(limits), limits, e0)
         # R weights are given for Table 1's 30 / 40 N m; scaled by (30 / limit)^2 so that
         # another arm or other limits get the same relative use of the torque (Bryson).
         r_scale = np.diag((_LIMITS_TABLE1 / planning) ** 2)
-        q_bal = _diag(params["q_balance"], 6, "q_balance")
-        r_bal = _diag(params["r_balance"], 2, "r_balance") @ r_scale
-        self.k_bal, self.p_bal = _discrete_lqr(model, q_bal, r_bal, dt)
+        q_bal = np.diag(settings["q_balance"])
+        r_bal = np.diag(settings["r_balance"]) @ r_scale
+        k_bal, p_bal = _discrete_lqr(model, q_bal, r_bal, dt)
         a_h, b_h = model.linearize(q_eq=_HANGING)
-        k_h, _, _ = control.lqr(a_h, b_h, _diag(params["q_hanging"], 6, "q_hanging"),
-                                _diag(params["r_hanging"], 2, "r_hanging") @ r_scale)
-        self.k_hang = np.asarray(k_h)
-        self.plan = plan_swing_up(model, margin * planning, dt,
-                                  _diag(params["q_track"], 6, "q_track"),
-                                  _diag(params["r_track"], 2, "r_track") @ r_scale, self.p_bal)
-        level = params["roa_level"]
-        if level is None:
-            scale = float(self.p_bal[0, 0])
-            # Unlimited: verify with the planning scale as a (conservative) saturation.
-            level = estimate_roa_level(model, self.k_bal, self.p_bal, planning,
-                                       scale * np.geomspace(1e-3, 0.3, 12))
-            if level <= 0:
-                raise ControllerError("roa_level: no verified level set of the saturated "
-                                      "balance LQR; set roa_level explicitly")
-        self.roa = _positive({"roa_level": level}, "roa_level")
-        self.hanging = np.concatenate([_HANGING, np.zeros(3)])
-        self._tables: _Tables | None = None
+        k_h, _, _ = control.lqr(a_h, b_h, np.diag(settings["q_hanging"]),
+                                np.diag(settings["r_hanging"]) @ r_scale)
+        label = f"torque_limited: planning {model.params.name} at {planning.tolist()} N m"
+        with tqdm(total=len(_CANDIDATES) + 1, desc=label, unit="step",
+                  file=sys.stderr) as bar:
+            plan = plan_swing_up(model, settings["margin"] * planning, dt,
+                                 np.diag(settings["q_track"]),
+                                 np.diag(settings["r_track"]) @ r_scale, p_bal,
+                                 progress=bar.update)
+            bar.n = bar.total - 1
+            bar.set_postfix_str("region of attraction")
+            level = settings["roa_level"]
+            if level is None:
+                scale = float(p_bal[0, 0])
+                # Unlimited: verify with the planning scale as a (conservative) saturation.
+                level = estimate_roa_level(model, k_bal, p_bal, planning,
+                                           scale * np.geomspace(1e-3, 0.3, 12))
+                if level <= 0:
+                    raise ControllerError("roa_level: no verified level set of the saturated "
+                                          "balance LQR; set roa_level explicitly")
+            bar.update(1)
+        meta = {"model": model.params.name, "limits": plans._floats(limits),
+                "bounds": plan.bounds.tolist(), "duration": plan.duration,
+                "defect": plan.defect, "roa_level": float(level),
+                **plans.plan_metrics(plan.x, plan.dt)}
+        return plans.StoredPlan(key=self.key, knots=plan.knots, knot_u=plan.knot_u, dt=dt,
+                                x=plan.x, u=plan.u, gains=plan.gains, goal=plan.goal,
+                                bounds=plan.bounds, defect=plan.defect, k_bal=k_bal,
+                                p_bal=p_bal, k_hang=np.asarray(k_h), roa=float(level),
+                                meta=meta)
 
     def tables(self) -> _Tables:
         """The per-step controller's float tables (built once, on first use)."""
@@ -477,15 +568,16 @@ class _Setup:
 _SETUP_CACHE: dict[tuple[Any, ...], _Setup] = {}
 
 
-def _setup_for(model: ArmModel, params: Mapping[str, Any], limits: Array) -> _Setup:
+def _setup_for(model: ArmModel, params: Mapping[str, Any], limits: Array,
+               replan: bool = False) -> _Setup:
     if model.n != 3 or model.passive_joints != (2,):
         raise ControllerError(f"model: torque_limited needs a 3-link arm with passive "
                               f"joint 2 (got n={model.n}, passive={list(model.passive_joints)})")
     c = model.coefficients
     key = (c.a.tobytes(), c.beta.tobytes(), c.friction.tobytes(), limits.tobytes(),
            tuple(sorted((k, repr(v)) for k, v in params.items())))
-    if key not in _SETUP_CACHE:
-        _SETUP_CACHE[key] = _Setup(model, params, limits)
+    if replan or key not in _SETUP_CACHE:
+        _SETUP_CACHE[key] = _Setup(model, params, limits, replan)
     return _SETUP_CACHE[key]
 
 
@@ -557,14 +649,13 @@ class _Tables:
 
     def __init__(self, setup: _Setup) -> None:
         plan = setup.plan
-        self.plan_x: list[tuple[float, ...]] = [tuple(r) for r in plan.x.tolist()]
-        self.plan_u: list[tuple[float, ...]] = [tuple(r) for r in plan.u.tolist()]
-        self.plan_k: list[tuple[float, ...]] = [tuple(r) for r in
-                                                plan.gains.reshape(-1, 12).tolist()]
+        self.plan_x: list[list[float]] = plan.x.tolist()
+        self.plan_u: list[list[float]] = plan.u.tolist()
+        self.plan_k: list[list[float]] = plan.gains.reshape(-1, 12).tolist()
         self.steps = plan.x.shape[0]
         self.plan_dt = plan.dt
-        self.k_bal: tuple[float, ...] = tuple(setup.k_bal.ravel().tolist())
-        self.k_hang: tuple[float, ...] = tuple(setup.k_hang.ravel().tolist())
+        self.k_bal: list[float] = setup.k_bal.ravel().tolist()
+        self.k_hang: list[float] = setup.k_hang.ravel().tolist()
         self.p_bal: tuple[float, ...] = tuple(setup.p_bal.ravel().tolist())
         eig = np.linalg.eigvalsh(0.5 * (setup.p_bal + setup.p_bal.T))
         # lam_min |e|^2 <= e^T P e <= lam_max |e|^2, loosened by 1e-9 against rounding: the
@@ -616,6 +707,7 @@ class TorqueLimitedController(Controller):
         "start_angle_tol": 0.05,     # rad: how close to the hanging rest the plan may start
         "start_rate_tol": 0.2,       # rad/s
         "abort_angle": 0.6,          # rad: tracking error that aborts the plan
+        "plan_source": "auto",       # auto: stored plan, else plan now and cache; stored: only
     }
 
     def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,

@@ -27,11 +27,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from .errors import ParameterError, StateError
 from .parameters import FlexibleLink
@@ -42,6 +41,14 @@ Normalization = Literal["tip", "mass"]
 BOUNDARIES: tuple[Boundary, ...] = ("clamped-free", "pinned-free")
 NORMALIZATIONS: tuple[Normalization, ...] = ("tip", "mass")
 MAX_MODES = 10
+
+
+def _brentq() -> Any:
+    """scipy.optimize.brentq, imported on first use (scipy.optimize is a slow import and only
+    the flexible models need it)."""
+    from scipy.optimize import brentq
+
+    return brentq
 
 
 def check_boundary(boundary: str, where: str = "boundary") -> Boundary:
@@ -93,7 +100,7 @@ def eigenvalues(boundary: Boundary, count: int) -> Array:
         lo, hi = _bracket(boundary, k)
         if f(lo) * f(hi) >= 0.0:     # would mean the bracket reasoning is wrong: fail loudly
             raise ArithmeticError(f"no sign change of the {boundary} equation in [{lo}, {hi}]")
-        roots.append(brentq(f, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
+        roots.append(_brentq()(f, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
     return np.array(roots)
 
 

@@ -10,7 +10,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from . import fast3, rigid
 from ._typing import Array
@@ -107,6 +106,8 @@ def simulate_reference(model: ArmModel, x0: ArrayLike, duration: float,
     ``torque(t, x)`` must be smooth in t for the error control to mean anything.
     Returns times (K,) and states (K, 2N).
     """
+    from scipy.integrate import solve_ivp  # a slow import, only needed here
+
     xs = as_state(x0, 2 * model.n, "x0")
     if xs.ndim != 1:
         raise ValueError("simulate_reference integrates one trajectory: x0 of shape (2N,)")

@@ -1,0 +1,204 @@
+"""Stored swing-up plans of ``torque_limited``: shipped with the package, or cached on disk.
+
+Planning (collocation, TVLQR, the region-of-attraction estimate) takes 10-60 s; a stored plan
+loads in milliseconds. A plan is stored as one compressed ``.npz`` named by its key,
+``plan-<key>.npz``; the key is a hash of everything the stored arrays depend on: the model's
+dynamic coefficients (Lai 2011 eq. (6): a_jk, beta_j, friction), the torque limits, the
+controller parameters that enter the plan and the gains, the planner's settings and
+:data:`PLANNER_VERSION`. Lookup order:
+
+1. shipped: ``arm_controller/plans/`` (package data; the presets at their default limits,
+   built by ``armctl plan --ship``);
+2. cached: ``$XDG_CACHE_HOME/arm_controller/plans/`` (default ``~/.cache``), written after
+   every on-demand planning and by ``armctl plan``.
+
+Every load is validated: the stored key and version must match, the arrays must have the
+expected shapes and be finite, the plan must start at the hanging rest within its torque
+bounds, and the reference must be reproduced by re-integrating the stored knots with the
+*current* dynamics (so a plan made for other coefficients is never flown). A file that fails
+is ignored (and a cached one replaced).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from arm_model import ArmModel
+
+from .base import Array
+
+#: Bump when the planner's algorithm changes what it returns (invalidates every stored plan).
+PLANNER_VERSION = 2
+SHIPPED_DIR = Path(__file__).resolve().parent / "plans"
+#: the reference must match the re-integrated knots to this (rad, rad/s)
+REPLAY_TOLERANCE = 1e-9
+
+
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/arm_controller/plans`` (``~/.cache/...`` when unset or empty)."""
+    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(root) / "arm_controller" / "plans"
+
+
+def _floats(values: Any) -> list[float | str]:
+    """JSON-stable floats (repr round-trips; inf as a string)."""
+    out: list[float | str] = []
+    for v in np.asarray(values, dtype=float).ravel().tolist():
+        out.append(v if math.isfinite(v) else repr(v))
+    return out
+
+
+def plan_key(model: ArmModel, limits: Array, settings: Mapping[str, Any]) -> str:
+    """The hash that names a stored plan (see the module docstring)."""
+    c = model.coefficients
+    blob = {"version": PLANNER_VERSION,
+            "model": {"a": _floats(c.a), "beta": _floats(c.beta),
+                      "friction": _floats(c.friction), "n": model.n,
+                      "passive": list(model.passive_joints)},
+            "limits": _floats(limits),
+            "settings": {k: (None if v is None else
+                             v if isinstance(v, str) else _floats(v))
+                         for k, v in sorted(settings.items())}}
+    text = json.dumps(blob, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@dataclass(frozen=True)
+class StoredPlan:
+    """What a plan file holds: the collocated knots, the resampled plan with its TVLQR gains,
+    the two LQR gains, the verified level c, and descriptive metadata."""
+
+    key: str
+    knots: Array        # (N+1, 6)
+    knot_u: Array       # (N, 2)
+    dt: float
+    x: Array            # (K, 6)
+    u: Array            # (K, 2)
+    gains: Array        # (K, 2, 6)
+    goal: Array         # (6,)
+    bounds: Array       # (2,)
+    defect: float
+    k_bal: Array        # (2, 6)
+    p_bal: Array        # (6, 6)
+    k_hang: Array       # (2, 6)
+    roa: float
+    meta: dict[str, Any]
+
+
+_ARRAYS = ("knots", "knot_u", "x", "u", "gains", "goal", "bounds", "k_bal", "p_bal", "k_hang")
+
+
+def save(path: Path, plan: StoredPlan) -> None:
+    """Write ``plan`` to ``path`` (compressed npz), atomically (temporary file + rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with tmp.open("wb") as handle:
+        np.savez_compressed(handle, key=np.array(plan.key), version=np.array(PLANNER_VERSION),
+                            dt=np.array(plan.dt), defect=np.array(plan.defect),
+                            roa=np.array(plan.roa), meta=np.array(json.dumps(plan.meta)),
+                            **{name: getattr(plan, name) for name in _ARRAYS})
+    tmp.replace(path)
+
+
+def _replay(model: ArmModel, knots: Array, knot_u: Array, dt: float, samples: int) -> Array:
+    """The reference at dt re-integrated from every knot with the current dynamics (the
+    planner's own resampling, ``torque_limited.resample``)."""
+    from .torque_limited import resample
+
+    return resample(model, knots, knot_u, dt, samples // knot_u.shape[0])
+
+
+def load(path: Path, key: str, model: ArmModel) -> StoredPlan | None:
+    """The plan in ``path`` if it exists and is valid for ``key`` and ``model``, else None."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) != key or int(data["version"]) != PLANNER_VERSION:
+                return None
+            arrays = {name: np.array(data[name], dtype=float) for name in _ARRAYS}
+            plan = StoredPlan(key=key, dt=float(data["dt"]), defect=float(data["defect"]),
+                              roa=float(data["roa"]), meta=json.loads(str(data["meta"])),
+                              **arrays)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        print(f"torque_limited: ignoring unreadable plan {path}: {exc}", file=sys.stderr)
+        return None
+    problem = _invalid(plan, model)
+    if problem:
+        print(f"torque_limited: ignoring plan {path}: {problem}", file=sys.stderr)
+        return None
+    return plan
+
+
+def _invalid(plan: StoredPlan, model: ArmModel) -> str:
+    """Why ``plan`` cannot be flown on ``model`` ("" if it can)."""
+    n_int = plan.knot_u.shape[0] if plan.knot_u.ndim == 2 else -1
+    k = plan.x.shape[0] if plan.x.ndim == 2 else -1
+    shapes = {"knots": (n_int + 1, 6), "knot_u": (n_int, 2), "x": (k, 6), "u": (k, 2),
+              "gains": (k, 2, 6), "goal": (6,), "bounds": (2,), "k_bal": (2, 6),
+              "p_bal": (6, 6), "k_hang": (2, 6)}
+    for name, shape in shapes.items():
+        value = getattr(plan, name)
+        if value.shape != shape or not np.all(np.isfinite(value)):
+            return f"{name} must be a finite array of shape {shape} (got {value.shape})"
+    if n_int < 1 or k < 1 or not (plan.dt > 0 and k % n_int == 0):
+        return f"inconsistent sizes: {n_int} intervals, {k} samples at dt={plan.dt}"
+    if not (math.isfinite(plan.roa) and plan.roa > 0):
+        return f"roa must be > 0 (got {plan.roa})"
+    if np.any(np.abs(plan.u) > plan.bounds * (1 + 1e-12)):
+        return "feedforward torques exceed the plan's bounds"
+    hanging = np.array([math.pi, 0.0, 0.0, 0.0, 0.0, 0.0])
+    if np.max(np.abs(plan.knots[0] - hanging)) > 1e-12:
+        return "the plan does not start at the hanging rest"
+    replay = _replay(model, plan.knots, plan.knot_u, plan.dt, k)
+    gap = float(np.max(np.abs(replay - plan.x)))
+    if gap > REPLAY_TOLERANCE:
+        return (f"the stored reference is not reproduced by this model's dynamics "
+                f"(gap {gap:.1e} > {REPLAY_TOLERANCE:g})")
+    return ""
+
+
+def find(key: str, model: ArmModel) -> tuple[StoredPlan, Path] | None:
+    """The shipped, else the cached, valid plan for ``key`` (and its file)."""
+    name = f"plan-{key}.npz"
+    for folder in (SHIPPED_DIR, cache_dir()):
+        plan = load(folder / name, key, model)
+        if plan is not None:
+            return plan, folder / name
+    return None
+
+
+def listing() -> list[dict[str, Any]]:
+    """Every stored plan file: where (shipped / cached), its key and metadata."""
+    rows: list[dict[str, Any]] = []
+    for where, folder in (("shipped", SHIPPED_DIR), ("cached", cache_dir())):
+        for path in sorted(folder.glob("plan-*.npz")):
+            try:
+                with np.load(path, allow_pickle=False) as data:
+                    meta = json.loads(str(data["meta"]))
+                    version = int(data["version"])
+            except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+                rows.append({"where": where, "file": str(path), "error": str(exc)})
+                continue
+            rows.append({"where": where, "file": str(path), "version": version, **meta})
+    return rows
+
+
+def plan_metrics(x: Array, dt: float) -> dict[str, Any]:
+    """Peak |dq_i| (rad/s) and turns of each link (absolute angle phi = cumulative sum of q,
+    total rotation int |dphi_j/dt| dt / 2 pi and net rotation / 2 pi) along a reference."""
+    dphi = np.cumsum(x[:, 3:], axis=1)
+    phi = np.cumsum(x[:, :3], axis=1)
+    return {"peak_abs_dq": np.abs(x[:, 3:]).max(axis=0).round(3).tolist(),
+            "turns_total": (np.abs(dphi).sum(axis=0) * dt / (2 * math.pi)).round(3).tolist(),
+            "turns_net": ((phi[-1] - phi[0]) / (2 * math.pi)).round(3).tolist()}

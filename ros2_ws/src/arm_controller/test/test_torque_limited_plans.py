@@ -1,0 +1,145 @@
+"""Stored torque_limited plans: shipped, cached under $XDG_CACHE_HOME, validated on load."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from arm_controller import plan_cli
+from arm_controller import torque_limited as tl
+from arm_controller import torque_limited_plans as plans
+from arm_controller.base import ControllerError, make_controller
+from arm_model import ArmModel
+
+LIMITS = (30.0, 40.0)
+
+
+@pytest.fixture
+def model() -> ArmModel:
+    return ArmModel.from_preset("lai2011_table1")
+
+
+@pytest.fixture
+def no_planning(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail if anything tries to plan (the point of a stored plan)."""
+    def refuse(*_: object) -> None:
+        raise AssertionError("planned although a stored plan should have been used")
+
+    monkeypatch.setattr(tl._Setup, "_compute", refuse)
+    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+
+
+def test_cache_dir_follows_xdg(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert plans.cache_dir() == tmp_path / "arm_controller" / "plans"
+    monkeypatch.setenv("XDG_CACHE_HOME", "")
+    assert plans.cache_dir() == Path.home() / ".cache" / "arm_controller" / "plans"
+
+
+def test_graph_case_is_shipped_and_flies_without_planning(
+        model: ArmModel, no_planning: None, monkeypatch: pytest.MonkeyPatch,
+        tmp_path: Path) -> None:
+    """The swingup node's case (Table 1, 30 / 40 N m, defaults) comes from the package data:
+    no planning, and the episode from the paper's x0 balances within 25 s."""
+    from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))       # empty cache
+    ctrl = make_controller("torque_limited", model, None, LIMITS)
+    assert ctrl.setup.plan_file.parent == plans.SHIPPED_DIR
+    result = simulate(model, ctrl, [math.pi, 0, math.pi / 8, 0, 0, 0],
+                      EpisodeConfig(duration=8.0), PlantOptions(torque_limits=LIMITS))
+    assert ctrl.status().mode == "balance"
+    assert result.transitions[-1].to_mode == "balance" and result.transitions[-1].time < 25
+    assert np.abs(result.commands).max(axis=0).tolist() <= [30.0, 40.0]
+
+
+def test_every_shipped_plan_is_valid_and_reports_its_motion() -> None:
+    rows = [r for r in plans.listing() if r["where"] == "shipped"]
+    assert {r["model"] for r in rows} >= {"lai2011_table1", "lai2011_table2"}
+    for row in rows:
+        assert row["version"] == plans.PLANNER_VERSION
+        assert len(row["peak_abs_dq"]) == 3 and len(row["turns_net"]) == 3
+        path = Path(row["file"])
+        key = path.stem.removeprefix("plan-")
+        assert plans.load(path, key, ArmModel.from_preset(row["model"])) is not None
+
+
+def test_tampered_or_foreign_plans_are_rejected(model: ArmModel, tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    shipped = next(p for p in plans.SHIPPED_DIR.glob("plan-*.npz")
+                   if json.loads(str(np.load(p)["meta"]))["model"] == "lai2011_table1")
+    key = shipped.stem.removeprefix("plan-")
+    # Another model (friction changed): its dynamics do not reproduce the reference.
+    other = ArmModel(model.params.with_changes(friction=(0.5, 0.5, 0.5)))
+    assert plans.load(shipped, key, other) is None
+    assert "not reproduced" in capsys.readouterr().err
+    # A wrong key (another parameter set) is not this plan.
+    assert plans.load(shipped, "0" * 20, model) is None
+    # A tampered reference.
+    with np.load(shipped) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["x"] = arrays["x"].copy()
+    arrays["x"][100, 1] += 1e-3
+    bad = tmp_path / shipped.name
+    np.savez_compressed(bad, **arrays)
+    assert plans.load(bad, key, model) is None
+    # A truncated file.
+    bad.write_bytes(shipped.read_bytes()[:1000])
+    assert plans.load(bad, key, model) is None
+
+
+def test_stored_only_without_a_plan_names_the_fix(model: ArmModel, no_planning: None,
+                                                  monkeypatch: pytest.MonkeyPatch,
+                                                  tmp_path: Path) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    with pytest.raises(ControllerError, match=r"plan_source=stored.*armctl plan --preset "
+                                              r"lai2011_table1 --torque-limit 20,30"):
+        make_controller("torque_limited", model, {"plan_source": "stored"}, (20.0, 30.0))
+    with pytest.raises(ControllerError, match="plan_source"):
+        make_controller("torque_limited", model, {"plan_source": "maybe"}, LIMITS)
+
+
+def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
+                                               monkeypatch: pytest.MonkeyPatch,
+                                               tmp_path: Path) -> None:
+    """Not shipped: planned once (same plan as the shipped one for the same inputs), written
+    to the cache, and a fresh setup loads it without planning."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    shipped_copy = tmp_path / "shipped"
+    shipped_copy.mkdir()
+    monkeypatch.setattr(plans, "SHIPPED_DIR", shipped_copy)
+    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+    first = make_controller("torque_limited", model, None, LIMITS).setup
+    assert first.plan_file.parent == plans.cache_dir() and first.plan_file.is_file()
+
+    def refuse(*_: object) -> None:
+        raise AssertionError("planned again")
+
+    monkeypatch.setattr(tl._Setup, "_compute", refuse)
+    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+    second = make_controller("torque_limited", model, None, LIMITS).setup
+    np.testing.assert_array_equal(second.plan.gains, first.plan.gains)
+    np.testing.assert_array_equal(second.plan.x, first.plan.x)
+    assert second.roa == first.roa
+    shutil.rmtree(shipped_copy)
+
+
+def test_plan_cli_lists_and_rejects_bad_limits(capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    plan_cli.register_plan(parser.add_subparsers())
+    args = parser.parse_args(["plan", "--list"])
+    assert args.func(args) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert any(r["where"] == "shipped" and r["model"] == "lai2011_table1" for r in lines)
+    args = parser.parse_args(["plan", "--preset", "lai2011_table1", "--torque-limit", "30"])
+    with pytest.raises(ControllerError, match="--torque-limit"):
+        args.func(args)
+    model = ArmModel.from_preset("lai2011_table1")
+    assert plan_cli.parse_limits(None, model) == LIMITS
+    assert plan_cli.parse_limits(None, ArmModel.from_preset("lai2011_table2")) is None
