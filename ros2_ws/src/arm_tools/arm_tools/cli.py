@@ -77,6 +77,8 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                 ep.load()
             )
         except ImportError as exc:
+            if _signalled:
+                raise KeyboardInterrupt from exc  # the interrupt broke the import
             # One package's broken verb must not take the other verbs down with it.
             print(f"armctl: warning: verb {ep.name!r} unavailable: {exc}", file=sys.stderr)
             continue
@@ -86,7 +88,11 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
-def _interrupt(_signum: int, _frame: FrameType | None) -> None:
+_signalled: list[int] = []  # signals that arrived outside a verb's spin loop
+
+
+def _interrupt(signum: int, _frame: FrameType | None) -> None:
+    _signalled.append(signum)
     raise KeyboardInterrupt
 
 
@@ -98,27 +104,33 @@ def _name_error(exc: BaseException) -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one verb; the exit code (see the module docstring)."""
-    # SIGTERM outside a verb's spin loop ends the process like SIGINT: exit 0, no traceback.
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    # Outside a verb's spin loop SIGINT and SIGTERM raise KeyboardInterrupt: a quiet exit 0.
+    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    _signalled.clear()
     try:
         parser = build_parser(argv)
         args = parser.parse_args(argv)
         code: int = args.func(args)
+    except KeyboardInterrupt:
+        return 0  # a requested stop
     except (ValueError, TypeError, FileNotFoundError) as exc:
+        if _signalled:
+            return 0  # e.g. an import that the interrupt broke
         print(f"armctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except GraphLookupError as exc:
         print(f"armctl: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return EXIT_NOT_FOUND
-    except KeyboardInterrupt:
-        return 0  # a requested stop
     except Exception as exc:
+        if _signalled:
+            return 0
         if not _name_error(exc):
             raise
         print(f"armctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return code
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -25,7 +26,7 @@ pytestmark = [pytest.mark.timeout(120)]
 def test_writer_output_read_by_rosbags(tmp_path: Path, storage: str) -> None:
     JointState = get_message("sensor_msgs/msg/JointState")
     Status = get_message("arm_interfaces/msg/ControllerStatus")
-    store = interfaces.typestore()
+    store: Any = interfaces.typestore()
     path = tmp_path / "bag"
     with BagWriter(path, storage=storage) as bag:
         bag.add_topic("/joint_states", "sensor_msgs/msg/JointState", qos=qos_profile_sensor_data)
@@ -113,9 +114,10 @@ def test_killed_writer_is_recoverable(tmp_path: Path) -> None:
     with pytest.raises(BagError, match="armctl bag recover"):
         BagReader(src)
     assert recover(src, dst) == 50
-    store = interfaces.typestore()
+    store: Any = interfaces.typestore()
     with Reader(dst) as reader:
         got = [(t, store.deserialize_cdr(raw, c.msgtype).data) for c, t, raw in reader.messages()]
-        qos = reader.connections[0].ext.offered_qos_profiles[0]
+        ext: Any = reader.connections[0].ext
+        qos = ext.offered_qos_profiles[0]
     assert got == [(1000 + i, str(i)) for i in range(50)]
     assert qos.reliability.name == "BEST_EFFORT"

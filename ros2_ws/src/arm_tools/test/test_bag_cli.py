@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import signal
 import time
 from pathlib import Path
@@ -58,7 +59,7 @@ def test_record_play_record_gives_equal_streams(tmp_path: Path, spawn: Any, armc
     one, two = _stream(first), _stream(second)
     assert [t for t, _ in one] == ["/joint_states"] * 20 + ["/chatter"] * 20
     assert one == two  # same topics, order and bytes
-    store = interfaces.typestore()
+    store: Any = interfaces.typestore()
     assert store.deserialize_cdr(two[0][1], "sensor_msgs/msg/JointState").position.tolist() == [
         1.5]
 
@@ -109,8 +110,8 @@ def test_play_with_clock_and_loop(tmp_path: Path, spawn: Any, armctl: Any) -> No
     assert code == 0, err
     values = [int(yaml.safe_load(doc)["data"]) for doc in out.split("---\n") if doc.strip()]
     assert len(values) == 10
-    assert all((b - a) % 5 == 1 for a, b in zip(values, values[1:], strict=False))  # loops
-    assert any(b < a for a, b in zip(values, values[1:], strict=False))  # 4 -> 0: started over
+    assert all((b - a) % 5 == 1 for a, b in itertools.pairwise(values))  # loops
+    assert any(b < a for a, b in itertools.pairwise(values))  # 4 -> 0: started over
     code, out, err = clock.finish(timeout=30)
     assert code == 0, err
     stamps = [(d["clock"]["sec"], d["clock"]["nanosec"])
@@ -140,6 +141,6 @@ def test_recover_after_the_recorder_is_killed(tmp_path: Path, spawn: Any, armctl
     recovered = run(armctl("bag", "recover", str(crashed), "-o", str(rescued)))
     assert recovered.returncode == 0, recovered.stderr
     assert recovered.stdout.strip() == f"recovered 20 messages into {rescued}"
-    store = interfaces.typestore()
+    store: Any = interfaces.typestore()
     assert [store.deserialize_cdr(raw, "std_msgs/msg/String").data
             for _, raw in _stream(rescued)] == ["kept"] * 20

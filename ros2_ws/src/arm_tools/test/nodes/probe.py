@@ -46,7 +46,7 @@ class Probe(Node):
             self.create_service(SetState, "set_state", self.set_state)
             self.create_service(Trigger, "trigger", self.trigger)
         elif role == "sink":
-            self.create_subscription(String, "/chatter", lambda m: emit(data=m.data), 100)
+            self.create_subscription(String, "/chatter", self.sink, 100)
         else:
             raise SystemExit(f"unknown role {role!r}")
         # Ready once spinning, so that a test's first action finds the entities created.
@@ -64,6 +64,9 @@ class Probe(Node):
 
     def listen(self, msg: JointState) -> None:
         emit(seq=float(msg.position[0]), names=list(msg.name))
+
+    def sink(self, msg: Any) -> None:
+        emit(data=msg.data)
 
     def set_state(self, request: Any, response: Any) -> Any:
         response.success = len(request.position) == len(request.velocity)
