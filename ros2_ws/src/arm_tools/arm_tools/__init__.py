@@ -1,1 +1,1 @@
-"""The seam between the arm nodes and ROS 2 (see ``arm_tools.rclpy_api``)."""
+"""What the ROS 2 Jazzy wheels do not ship, on real rclpy and rosbags (see README.md)."""
