@@ -84,6 +84,15 @@ def test_unknown_and_installed_types(tmp_path: Path) -> None:
         bag.add_topic("/rosout", "rcl_interfaces/msg/Log")
         with pytest.raises(BagError, match="already added with type"):
             bag.add_topic("/rosout", "std_msgs/msg/String")
+        # Not in rosbags' Jazzy store: read from the installed .msg files (ament prefix).
+        bag.add_topic("/goals", "nav_msgs/msg/Goals")
+        Goals = get_message("nav_msgs/msg/Goals")
+        bag.write("/goals", 5, Goals(goals=[get_message("geometry_msgs/msg/PoseStamped")()]))
+    store: Any = interfaces.typestore()
+    with Reader(tmp_path / "bag") as reader:
+        ((conn, _, raw),) = list(reader.messages())
+        assert conn.msgtype == "nav_msgs/msg/Goals"
+        assert len(store.deserialize_cdr(raw, "nav_msgs/msg/Goals").goals) == 1
 
 
 def test_bag_flushes_while_open(tmp_path: Path) -> None:

@@ -2,7 +2,8 @@
 
 ::
 
-    armctl bag record [TOPIC ...] [-a] [-o DIR] [-s mcap|sqlite3] [-d MAX_S] [--type T:TYPE]
+    armctl bag record [TOPIC ...] [-a [--include-hidden-topics]] [-o DIR] [-s mcap|sqlite3]
+                      [-d MAX_S] [--type T:TYPE]
     armctl bag play BAG [-r RATE] [-l] [--clock [HZ]] [--topics T ...] [-d DELAY_S]
                         [--wait-for-subscribers N]
     armctl bag info BAG
@@ -38,6 +39,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosgraph_msgs.msg import Clock
 
 from arm_tools.bag import BagReader, BagWriter, TopicInfo
@@ -100,7 +102,8 @@ def _record(args: argparse.Namespace) -> int:
 
         def discover() -> None:
             graph = topic_types(cli.node)
-            wanted = graph if args.all else args.topics
+            wanted = ([t for t in graph if args.include_hidden_topics
+                       or not topic_or_service_is_hidden(t)] if args.all else args.topics)
             for topic in wanted:
                 if topic in recorded or topic in skipped or not graph.get(topic):
                     continue
@@ -246,6 +249,7 @@ def register(sub: SubParsers) -> None:
     p = verbs.add_parser("record", help="record topics into a bag")
     p.add_argument("topics", nargs="*")
     p.add_argument("-a", "--all", action="store_true", help="record every topic")
+    p.add_argument("--include-hidden-topics", action="store_true", help="with -a: hidden too")
     p.add_argument("-o", "--output", help="bag directory (must not exist)")
     p.add_argument("-s", "--storage", choices=["mcap", "sqlite3"], default="mcap")
     p.add_argument("-d", "--max-duration", type=float, default=None, help="stop after (s)")

@@ -2,7 +2,7 @@
 
 ::
 
-    armctl topic list [-t] [--spin-time S]
+    armctl topic list [-t] [--spin-time S] [--include-hidden-topics]
     armctl topic echo TOPIC [TYPE] [--once] [--times N] [--raw] [--no-arr] [--no-str]
                       [--truncate-length N] [--flow-style] [--field F] [--qos-* ...]
     armctl topic hz TOPIC [-w WINDOW] [--duration S]
@@ -24,6 +24,7 @@ from typing import Any
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from arm_tools.errors import GraphLookupError
 from arm_tools.message_types import get_message, normalize_type_name
@@ -45,6 +46,8 @@ def _list(args: argparse.Namespace) -> int:
         cli.spin_for(args.spin_time)
         topics = topic_types(cli.node)
     for name in sorted(topics):
+        if topic_or_service_is_hidden(name) and not args.include_hidden_topics:
+            continue
         print(f"{name} [{', '.join(sorted(topics[name]))}]" if args.show_types else name)
     return 0
 
@@ -206,6 +209,7 @@ def register(sub: SubParsers) -> None:
     p = verbs.add_parser("list", help="list topics")
     p.add_argument("-t", "--show-types", action="store_true")
     p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    p.add_argument("--include-hidden-topics", action="store_true")
     p.set_defaults(func=_list)
 
     p = verbs.add_parser("echo", help="print messages of a topic")
