@@ -1,20 +1,21 @@
-"""The node graph across real processes over loopback DDS (embedded runtime).
+"""The node graph across real processes on real rclpy (Fast DDS, discovery on this machine).
 
 * the whole graph (``armctl launch arm_bringup swingup``) swings the arm up to balance in
   lockstep, at the same instant as the headless episode; its bag is checked with rosbags
   alone (topics, types, counts, rates); a service call comes from a separate process;
-* two lockstep runs write byte-identical bags;
+* two lockstep runs write byte-identical bags, and so does the same graph composed in one
+  process (``--compose``);
 * killing the controller makes the sim's watchdog zero the torque (one warning), and a
   restarted controller takes over again;
 * malformed commands (wrong length, NaN, inf) are rejected with a warning and never reach
   the integrator.
 
-Every test has its own ROS_DOMAIN_ID and the runtime's shipped loopback Cyclone config.
+Every test has its own ROS_DOMAIN_ID and LOCALHOST discovery (the root conftest); nodes are
+started as ``ros2 run`` starts them (tests/conftest.py).
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import os
@@ -27,96 +28,40 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from arm_tools.embedded.dds import loopback_config_path
+import rclpy
+from arm_interfaces.srv import SetState
+from arm_tools.launch import node_command
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
 
-pytestmark = pytest.mark.dds
+from tests.conftest import Nodes
 
-_ids = itertools.count()
+pytestmark = pytest.mark.ros
+
 ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
 
 
-def _domain() -> int:
-    # Distinct per test and per pytest process, away from the runtime tests' formula.
-    return 150 + (os.getpid() * 13 + next(_ids) * 5) % 80
-
-
-@pytest.fixture
-def env() -> dict[str, str]:
-    out = dict(os.environ)
-    out.update(ROS_DOMAIN_ID=str(_domain()), CYCLONEDDS_URI=loopback_config_path().as_uri(),
-               ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1")
-    return out
-
-
-class Procs:
-    """Processes of one test, each in its own group, killed at the end."""
-
-    def __init__(self, env: dict[str, str], logs: Path) -> None:
-        self.env, self.logs = env, logs
-        self.procs: dict[str, subprocess.Popen[str]] = {}
-        logs.mkdir(parents=True, exist_ok=True)
-
-    def start(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
-        log = open(self.logs / f"{name}.log", "a")  # noqa: SIM115 - the child owns it
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                text=True, start_new_session=True)
-        log.close()
-        self.procs[name] = proc
-        return proc
-
-    def node(self, name: str, package: str, executable: str, *params: str) -> None:
-        args = [a for p in params for a in ("-p", p)]
-        self.start(name, [*ARMCTL, "run", package, executable, "--ros-args", *args])
-
-    def kill(self, name: str) -> None:
-        proc = self.procs[name]
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(10)
-
-    def log(self, name: str) -> str:
-        return (self.logs / f"{name}.log").read_text()
-
-    def close(self) -> None:
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-        deadline = time.monotonic() + 5
-        for proc in self.procs.values():
-            try:
-                proc.wait(max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(5)
-
-
-@pytest.fixture
-def procs(env: dict[str, str], tmp_path: Path) -> Iterator[Procs]:
-    group = Procs(env, tmp_path / "logs")
-    try:
-        yield group
-    finally:
-        group.close()
-
-
 class Probe:
-    """An in-process node of the test's domain: joint states in, commands and services out."""
+    """An in-process rclpy node of the test's domain: joint states in, commands and services
+    out (its own context, so nothing leaks into other tests)."""
 
-    def __init__(self, domain: int) -> None:
-        from arm_tools.embedded import api
-
-        self.api = api
-        self.context = api.Context()
-        api.init(args=[], context=self.context, domain_id=domain)
-        self.node = api.Node(f"probe_{os.getpid()}", context=self.context)
-        self.executor = api.SingleThreadedExecutor(context=self.context)
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(f"probe_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.states: list[Any] = []
-        self.node.create_subscription(api.get_message("sensor_msgs/msg/JointState"),
-                                      "/joint_states", self.states.append, 100)
-        self.Array = api.get_message("std_msgs/msg/Float64MultiArray")
-        self.commands = self.node.create_publisher(self.Array, "/effort_controller/commands",
-                                                   10)
+        self.states: list[JointState] = []
+        self.node.create_subscription(JointState, "/joint_states", self.states.append,
+                                      QoSProfile(depth=1000))
+        self.commands = self.node.create_publisher(Float64MultiArray,
+                                                   "/effort_controller/commands", 10)
 
     def spin_until(self, done: Callable[[], bool], timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
@@ -125,23 +70,24 @@ class Probe:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
-    def call(self, name: str, type_name: str, **fields: Any) -> Any:
-        srv = self.api.get_service(type_name)
-        client = self.node.create_client(srv, name)
+    def call(self, name: str, srv_type: Any, **fields: Any) -> Any:
+        client = self.node.create_client(srv_type, name)
         assert client.wait_for_service(timeout_sec=30.0), f"no service {name}"
-        future = client.call_async(srv.Request(**fields))
+        future = client.call_async(srv_type.Request(**fields))
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         assert future.done(), f"no answer from {name}"
+        self.node.destroy_client(client)
         return future.result()
 
     def close(self) -> None:
+        self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
 
 
 @pytest.fixture
-def probe(env: dict[str, str]) -> Iterator[Probe]:
-    p = Probe(int(env["ROS_DOMAIN_ID"]))
+def probe(ros_env: dict[str, str]) -> Iterator[Probe]:
+    p = Probe()
     try:
         yield p
     finally:
@@ -149,11 +95,13 @@ def probe(env: dict[str, str]) -> Iterator[Probe]:
 
 
 def _launch(env: dict[str, str], out: Path, *sets: str, plots: bool = False,
-            timeout: float = 240.0) -> subprocess.Popen[str]:
+            timeout: float = 240.0, compose: bool = False) -> subprocess.Popen[str]:
     argv = [*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out),
             "--timeout", str(timeout), *[a for s in sets for a in ("--set", s)]]
     if not plots:
         argv.append("--no-plots")
+    if compose:
+        argv.append("--compose")
     return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
 
@@ -215,7 +163,8 @@ def _episode_summary(out: Path) -> dict[str, Any]:
     return dict(json.loads((out / "summary.json").read_text()))
 
 
-def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: Path) -> None:
+def test_graph_swings_up_to_balance_in_lockstep(ros_env: dict[str, str], tmp_path: Path) -> None:
+    env = ros_env
     out = tmp_path / "run"
     launch = _launch(env, out, plots=True)
     # While the graph starts (the controller plans its swing-up first): the same run headless.
@@ -287,70 +236,73 @@ def test_graph_swings_up_to_balance_in_lockstep(env: dict[str, str], tmp_path: P
     assert (tmp_path / "report" / "modes.png").exists()
 
 
-def test_two_lockstep_runs_write_identical_bags(env: dict[str, str], tmp_path: Path) -> None:
-    # lai2011 starts in a second where torque_limited plans for ~20 s; determinism is the
-    # graph's (fixed-step sim, stamped states, sim-time recorder), whatever the law.
+def test_lockstep_runs_write_identical_bags(ros_env: dict[str, str], tmp_path: Path) -> None:
+    # lai2011 starts in a second where torque_limited plans first; determinism is the graph's
+    # (fixed-step sim, stamped states, sim-time recorder, zeroed CDR padding), whatever the law.
+    # The composed graph (one process, in-process delivery) must write the very same bytes.
     sets = ("graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false",
             "swingup.controller=lai2011")
     files = []
-    for run in ("a", "b"):
-        proc = _launch(env, tmp_path / run, *sets)
+    for run, compose in (("a", False), ("b", False), ("composed", True)):
+        proc = _launch(ros_env, tmp_path / run, *sets, compose=compose)
         text = _finish(proc, 120)
         assert "recorder finished" in text, text
         files.append({p.name: p.read_bytes() for p in sorted((tmp_path / run / "bag").iterdir())})
-    assert sorted(files[0]) == sorted(files[1]) and len(files[0]) == 2   # .mcap + metadata
-    for name in files[0]:
-        assert files[0][name] == files[1][name], f"{name} differs between the runs"
+    for other in files[1:]:
+        assert sorted(files[0]) == sorted(other) and len(other) == 2   # .mcap + metadata
+        for name in files[0]:
+            assert files[0][name] == other[name], f"{name} differs between the runs"
     counts = json.loads((tmp_path / "a" / "summary.json").read_text())["message_counts"]
     assert counts["/joint_states"] == 1501 and counts["/effort_controller/commands"] == 1501
+    assert counts["/arm_controller/status"] >= 76      # 50 Hz from t = 0, + transitions
 
 
 @pytest.mark.parametrize("lockstep", [False, True], ids=["real_time", "lockstep"])
-def test_watchdog_zeroes_torque_when_the_controller_dies(procs: Procs, probe: Probe,
+def test_watchdog_zeroes_torque_when_the_controller_dies(nodes: Nodes, probe: Probe,
                                                          lockstep: bool) -> None:
     # In lockstep the sim waits lockstep_timeout for the dead controller, then steps on in
     # real time, so the watchdog still fires; a restarted controller resumes the lockstep.
-    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.1",
+    nodes.start("sim", "arm_sim", "sim_node", "command_timeout:=0.1",
                f"lockstep:={str(lockstep).lower()}", "lockstep_timeout:=0.5",
                "start_subscribers:=2")
-    procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
+    nodes.start("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
 
     def driven(since: int) -> bool:
         """The controller's torque in at least 100 states from index ``since`` on."""
         return sum(any(abs(e) > 1e-6 for e in m.effort) for m in probe.states[since:]) >= 100
 
     probe.spin_until(lambda: driven(0), 60, "the controller's torque in /joint_states")
-    procs.kill("swingup")
+    nodes.kill("swingup")
     killed = len(probe.states)
     probe.spin_until(lambda: len(probe.states) > killed + 400, 20, "joint states")
     tail = probe.states[-200:]
     assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in tail)
-    assert procs.log("sim").count("watchdog:") == 1
+    assert nodes.log("sim").count("watchdog:") == 1
     if lockstep:
-        assert procs.log("sim").count("lockstep: no command within 0.5 s") == 1
+        assert nodes.log("sim").count("lockstep: no command within 0.5 s") == 1
 
-    procs.node("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
+    nodes.start("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
     restarted = len(probe.states)
     probe.spin_until(lambda: driven(restarted), 60, "torque after the restart")
-    assert procs.log("sim").count("watchdog:") == 1
+    assert nodes.log("sim").count("watchdog:") == 1
     if lockstep:
-        probe.spin_until(lambda: "commands are back" in procs.log("sim"), 10, "resync")
+        probe.spin_until(lambda: "commands are back" in nodes.log("sim"), 10, "resync")
 
 
-def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
-    procs.node("sim", "arm_sim", "sim_node", "command_timeout:=0.0")
+def test_malformed_commands_are_rejected(nodes: Nodes, probe: Probe) -> None:
+    nodes.start("sim", "arm_sim", "sim_node", "command_timeout:=0.0")
     probe.spin_until(lambda: len(probe.states) > 10, 60, "joint states")
-    assert probe.call("/sim_node/pause", "std_srvs/srv/SetBool", data=True).success
-    probe.commands.publish(probe.Array(data=[1.0, 2.0]))
+    assert probe.call("/sim_node/pause", SetBool, data=True).success
+    probe.commands.publish(Float64MultiArray(data=[1.0, 2.0]))
     time.sleep(0.3)
-    assert probe.call("/sim_node/step", "std_srvs/srv/Trigger").success
+    assert probe.call("/sim_node/step", Trigger).success
     probe.spin_until(lambda: list(probe.states[-1].effort) == [1.0, 0.0, 2.0], 5, "step")
     state = list(probe.states[-1].position) + list(probe.states[-1].velocity)
     for bad in ([1.0], [1.0, 2.0, 3.0], [math.nan, 0.0], [0.0, math.inf], [-math.inf, 1.0]):
-        probe.commands.publish(probe.Array(data=bad))
+        probe.commands.publish(Float64MultiArray(data=bad))
         time.sleep(0.2)
         count = len(probe.states)
-        assert probe.call("/sim_node/step", "std_srvs/srv/Trigger").success
+        assert probe.call("/sim_node/step", Trigger).success
 
         def stepped(before: int = count) -> bool:
             return len(probe.states) > before
@@ -361,11 +313,11 @@ def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
         now = list(last.position) + list(last.velocity)
         assert all(math.isfinite(v) for v in now) and now != state
         state = now
-    assert "rejected command on /effort_controller/commands" in procs.log("sim")
-    assert "must hold 2 values" in procs.log("sim")
-    assert probe.call("/sim_node/set_state", "arm_interfaces/srv/SetState",
+    assert "rejected command on /effort_controller/commands" in nodes.log("sim")
+    assert "must hold 2 values" in nodes.log("sim")
+    assert probe.call("/sim_node/set_state", SetState,
                       position=[0.0, 0.0], velocity=[0.0, 0.0, 0.0]).success is False
-    reply = probe.call("/sim_node/set_state", "arm_interfaces/srv/SetState",
+    reply = probe.call("/sim_node/set_state", SetState,
                        position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0])
     assert reply.success, reply.message
 
@@ -376,8 +328,9 @@ def test_malformed_commands_are_rejected(procs: Procs, probe: Probe) -> None:
     ("lai2011.eta1:=-3.0", "eta1"),
     ("torque_limits:=[30.0]", "torque_limits must be 2 positive values"),
 ])
-def test_swingup_exits_2_on_a_bad_parameter(env: dict[str, str], arg: str, message: str) -> None:
-    result = subprocess.run([*ARMCTL, "run", "arm_controller", "swingup", "--ros-args", "-p", arg],
-                            env=env, capture_output=True, text=True, timeout=60)
+def test_swingup_exits_2_on_a_bad_parameter(ros_env: dict[str, str], arg: str,
+                                            message: str) -> None:
+    result = subprocess.run(node_command("arm_controller", "swingup", ["--ros-args", "-p", arg]),
+                            env=ros_env, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2, result.stdout + result.stderr
     assert message in result.stdout + result.stderr

@@ -11,9 +11,14 @@ run. This one stamps each message with the sim time it belongs to and writes in
   k-th state's stamp (lockstep answers every state exactly once; a command taken before its
   state waits for it), else the newest state's.
 
-Messages are held back until the newest state is ``margin_s`` of sim time past them (callbacks
-of different topics may be taken in any order), then written in order. ``StopRule`` ends a
-recording deterministically: balance held for ``hold_s``, or ``max_sim_time`` reached.
+Each topic arrives in order, but the topics' relative timing depends on delivery: over Fast DDS a
+sample that needed a repair reaches the recorder after the next heartbeat, measured here as
+/clock lagging the states by more than a second of sim time. So a message is written once every
+topic has delivered one with a later stamp (the watermark): nothing older can still come. A
+topic that has sent nothing yet, or nothing for ``stall_s`` of wall time (a dead controller),
+only holds messages back until the newest state is ``margin_s`` of sim time past them.
+``StopRule`` ends a recording deterministically: balance held for ``hold_s``, or
+``max_sim_time`` reached.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import heapq
 import math
 import struct
+import time
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -101,18 +107,26 @@ class Item:
 class Orderer:
     """Stamps incoming raw messages and releases them in deterministic order."""
 
-    def __init__(self, pair_commands: bool = True, margin_s: float = 1.0) -> None:
+    def __init__(self, pair_commands: bool = True, margin_s: float = 1.0,
+                 stall_s: float = 5.0) -> None:
+        for name, value in (("margin_s", margin_s), ("stall_s", stall_s)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0 s (got {value})")
         self.pair_commands = pair_commands
         self.margin = round(margin_s * 1e9)
+        self.stall_s = stall_s
         self._heap: list[Item] = []
         self._seq = dict.fromkeys(TOPICS, 0)
         self._unanswered: deque[int] = deque()
         self._early: deque[bytes] = deque()     # commands taken before their state
+        self._newest: dict[str, int] = {}        # per topic: newest stamp given out
+        self._arrived: dict[str, float] = {}     # per topic: wall time of the last arrival
         self.latest = 0          # newest state stamp seen
         self.counts = dict.fromkeys(TOPICS, 0)
 
-    def add(self, topic: str, data: bytes) -> None:
+    def add(self, topic: str, data: bytes, now: float | None = None) -> None:
         self.counts[topic] += 1
+        self._arrived[topic] = time.monotonic() if now is None else now
         if topic == COMMANDS:
             if not self.pair_commands:
                 self._push(self.latest, topic, data)
@@ -133,11 +147,24 @@ class Orderer:
 
     def _push(self, stamp: int, topic: str, data: bytes) -> None:
         self._seq[topic] += 1
+        self._newest[topic] = max(stamp, self._newest.get(topic, stamp))
         heapq.heappush(self._heap, Item(stamp, TOPICS[topic][1], self._seq[topic], topic, data))
 
-    def release(self, until_ns: int | None = None) -> list[Item]:
-        """Items safe to write: stamped before ``latest - margin`` (or <= ``until_ns``)."""
-        limit = self.latest - self.margin if until_ns is None else until_ns + 1
+    def safe_ns(self, now: float | None = None) -> int:
+        """Messages stamped before this are complete: no topic can still send an older one."""
+        now = time.monotonic() if now is None else now
+        limit = self.latest
+        for topic in TOPICS:
+            newest = self._newest.get(topic)
+            if newest is not None and now - self._arrived[topic] < self.stall_s:
+                limit = min(limit, newest)
+            else:   # silent so far, or stalled: it may be absent from the graph
+                limit = min(limit, self.latest - self.margin)
+        return limit
+
+    def release(self, until_ns: int | None = None, now: float | None = None) -> list[Item]:
+        """Items safe to write: stamped before :meth:`safe_ns` (or <= ``until_ns``)."""
+        limit = self.safe_ns(now) if until_ns is None else until_ns + 1
         out = []
         while self._heap and self._heap[0].stamp < limit:
             out.append(heapq.heappop(self._heap))

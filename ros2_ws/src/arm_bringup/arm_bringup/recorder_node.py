@@ -73,7 +73,11 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {sorted(TOPICS)} to {p['output']}")
 
     def _write(self, items: list[Item]) -> None:
+        """Write in order; nothing past the stop rule's cutoff (known once balance is seen)."""
         for item in items:
+            cutoff = self.rule.cutoff_ns()
+            if cutoff is not None and item.stamp > cutoff:
+                return          # the recording ends at the cutoff: the rest is dropped
             if item.topic == STATUS:
                 self.rule.status(item.stamp, status_mode(item.data))
             self.bag.write(item.topic, item.stamp, item.data)
@@ -94,7 +98,8 @@ class RecorderNode(Node):
             return
         self._write(self.orderer.release())
         cutoff = self.rule.cutoff_ns()
-        if cutoff is not None and self.orderer.latest - self.orderer.margin > cutoff:
+        if cutoff is not None and self.orderer.safe_ns() > cutoff:
+            # Everything up to the cutoff is in (the watermark is past it): complete.
             self._write(self.orderer.release(until_ns=cutoff))
             self.finish(f"stop rule reached at t = {cutoff * 1e-9:.3f} s "
                         f"(hold_s {self.rule.hold_s}, max_sim_time {self.rule.max_sim_time})")

@@ -15,13 +15,13 @@ from arm_bringup.recorder_core import (
     leading_stamp_ns,
     status_mode,
 )
-from arm_tools.embedded.messages import get_message, serialize
+from arm_interfaces.msg import ControllerStatus as Status
+from builtin_interfaces.msg import Time
+from rclpy.serialization import serialize_message as serialize
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray as Array
 
-JointState = get_message("sensor_msgs/msg/JointState")
-Clock = get_message("rosgraph_msgs/msg/Clock")
-Array = get_message("std_msgs/msg/Float64MultiArray")
-Status = get_message("arm_interfaces/msg/ControllerStatus")
-Time = get_message("builtin_interfaces/msg/Time")
 MS = 1_000_000
 
 
@@ -93,6 +93,37 @@ def test_any_arrival_interleaving_gives_the_same_recording() -> None:
     # Command k carries state k's stamp, even when it was taken before the state.
     commands = [(s, d) for s, t, d in reference if t == COMMANDS]
     assert [s for s, _ in commands] == [k * MS for k in range(300)]
+
+
+def test_a_topic_that_lags_far_behind_still_gives_the_same_recording() -> None:
+    # Over Fast DDS one topic can arrive seconds late (a repaired sample waits for the next
+    # heartbeat): here /clock after t = 0 comes after everything else, 30x the margin late.
+    arrivals = _arrivals(300)
+    clock = [a for a in arrivals if a[0] == CLOCK]
+    late = clock[:1] + [a for a in arrivals if a[0] != CLOCK] + clock[1:]
+    assert _record(late) == _record(arrivals)
+
+
+def test_a_silent_topic_holds_back_only_the_margin() -> None:
+    orderer = Orderer(margin_s=0.01, stall_s=5.0)
+    for k in range(20):
+        orderer.add(JOINT_STATES, _js(k), now=100.0)
+        orderer.add(CLOCK, serialize(Clock(clock=Time(sec=0, nanosec=k * MS))), now=100.0)
+        orderer.add(COMMANDS, serialize(Array(data=[1.0, 2.0])), now=100.0)
+    # No status yet: it may be absent, so only the margin (10 ms) holds messages back.
+    assert [i.stamp for i in orderer.release(now=100.0)] == [k * MS for k in range(9)
+                                                             for _ in range(3)]
+    # Every topic heard from: all up to the oldest newest stamp (19 ms) goes out.
+    orderer.add(STATUS, _status(19, "posture"), now=100.0)
+    assert [i.stamp for i in orderer.release(now=100.0)] == [k * MS for k in range(9, 19)
+                                                             for _ in range(3)]
+    # 10 s later only states come (the controller died): the others count as stalled.
+    for k in range(20, 31):
+        orderer.add(JOINT_STATES, _js(k), now=110.0)
+    assert [i.topic for i in orderer.release(now=110.0)] == [CLOCK, JOINT_STATES, COMMANDS,
+                                                             STATUS]
+    with pytest.raises(ValueError, match="stall_s"):
+        Orderer(stall_s=-1.0)
 
 
 def test_without_pairing_commands_get_the_newest_state_stamp() -> None:
