@@ -4,7 +4,7 @@
 
     armctl topic list [-t] [--spin-time S] [--include-hidden-topics]
     armctl topic echo TOPIC [TYPE] [--once] [--times N] [--raw] [--no-arr] [--no-str]
-                      [--truncate-length N] [--flow-style] [--field F] [--qos-* ...]
+                      [-l N | -f] [--flow-style] [--field F] [--qos-* ...]
     armctl topic hz TOPIC [-w WINDOW] [--duration S]
     armctl topic pub TOPIC TYPE [VALUES] [-r HZ] [-t N | -1] [-p N] [-w N] [--qos-* ...]
 
@@ -109,7 +109,8 @@ def _echo(args: argparse.Namespace) -> int:
                 return
             value = _select_field(deserialize_message(data, cls), args.field)
             if hasattr(value, "get_fields_and_field_types"):
-                text = message_to_yaml(value, truncate_length=args.truncate_length or None,
+                limit_len = None if args.full_length else args.truncate_length or None
+                text = message_to_yaml(value, truncate_length=limit_len,
                                        no_arr=args.no_arr, no_str=args.no_str,
                                        flow_style=args.flow_style)
             else:
@@ -223,6 +224,7 @@ def register(sub: SubParsers) -> None:
     p.add_argument("--no-str", action="store_true", help="print string lengths, not contents")
     p.add_argument("-l", "--truncate-length", type=int, default=128,
                    help="cut arrays and strings longer than this (0: never)")
+    p.add_argument("-f", "--full-length", action="store_true", help="never cut (-l 0)")
     p.add_argument("--flow-style", action="store_true", help="YAML flow style")
     p.add_argument("--timeout", type=float, default=5.0, help="type discovery timeout (s)")
     p.add_argument("--duration", type=float, default=None, help="give up after (s)")
