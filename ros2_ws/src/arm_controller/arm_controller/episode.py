@@ -179,6 +179,8 @@ def simulate(model: ArmModel, controller: Controller, x0: Sequence[float],
 
     fast = n == 3
     step3 = fast3.make_rk4(fast3.Coefficients3.from_model(sim_model)) if fast else None
+    if step3 is not None:   # load the compiled kernel (numba cache) before the timed loop
+        step3(*x.tolist(), 0.0, 0.0, 0.0, config.dt)
     dt = config.dt
     state: Sequence[float] = tuple(x.tolist())
     rows: list[list[float]] = []
