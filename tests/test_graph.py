@@ -70,6 +70,18 @@ class Probe:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
+    def fresh_states(self, count: int, timeout: float) -> list[JointState]:
+        """``count`` states from a new subscription: only what the sim publishes from now on
+        (the main subscription may lag behind under load)."""
+        got: list[JointState] = []
+        sub = self.node.create_subscription(JointState, "/joint_states", got.append,
+                                            QoSProfile(depth=1000))
+        try:
+            self.spin_until(lambda: len(got) >= count, timeout, f"{count} fresh joint states")
+        finally:
+            self.node.destroy_subscription(sub)
+        return got
+
     def call(self, name: str, srv_type: Any, **fields: Any) -> Any:
         client = self.node.create_client(srv_type, name)
         assert client.wait_for_service(timeout_sec=30.0), f"no service {name}"
@@ -273,9 +285,8 @@ def test_watchdog_zeroes_torque_when_the_controller_dies(nodes: Nodes, probe: Pr
 
     probe.spin_until(lambda: driven(0), 60, "the controller's torque in /joint_states")
     nodes.kill("swingup")
-    killed = len(probe.states)
-    probe.spin_until(lambda: len(probe.states) > killed + 400, 20, "joint states")
-    tail = probe.states[-200:]
+    nodes.wait_for_log("sim", "watchdog:", 20)
+    tail = probe.fresh_states(200, 20)
     assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in tail)
     assert nodes.log("sim").count("watchdog:") == 1
     if lockstep:

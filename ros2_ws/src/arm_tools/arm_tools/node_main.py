@@ -86,6 +86,7 @@ def quiet_early_signals() -> None:
 quiet_early_signals()   # before rclpy: its import and the node's imports take a while
 
 import rclpy  # noqa: E402 - after the guard above on purpose
+from rclpy.context import Context  # noqa: E402
 from rclpy.executors import (  # noqa: E402
     Executor,
     ExternalShutdownException,
@@ -143,12 +144,13 @@ def init(args: list[str] | None = None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
 
 
-def make_executor(kind: str | None = None) -> Executor:
+def make_executor(kind: str | None = None, context: Context | None = None) -> Executor:
     """``events``: rclpy.experimental's EventsExecutor (C++ event queue, several times the
     round trips per second of the other); ``single``: rclpy's SingleThreadedExecutor.
 
     ``None`` means ``$ARM_EXECUTOR``, else :data:`DEFAULT_EXECUTOR`. An rclpy without the
     EventsExecutor (older than Jazzy's 7.1 line) gets the SingleThreadedExecutor.
+    ``context``: rclpy's default context unless given.
     """
     kind = kind or os.environ.get("ARM_EXECUTOR") or DEFAULT_EXECUTOR
     if kind not in EXECUTORS:
@@ -158,9 +160,9 @@ def make_executor(kind: str | None = None) -> Executor:
         try:
             from rclpy.experimental import EventsExecutor
         except ImportError:
-            return SingleThreadedExecutor()
-        return EventsExecutor()
-    return SingleThreadedExecutor()
+            return SingleThreadedExecutor(context=context)
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def spin_until(executor: Executor, stop: StopRequest,
