@@ -1,31 +1,35 @@
-"""The node graph's speed over loopback DDS, against the headless episode, in one run.
+"""The node graph's speed on real rclpy (Fast DDS, LOCALHOST discovery), ratios in one run.
 
-    .venv/bin/python bench/bench_graph.py [--realtime-s 10] [--lockstep-sim-s 10]
+    python bench/bench_graph.py [--realtime-s 10] [--lockstep-sim-s 10] [--profile]
 
-1. Real time at 1 kHz: sim_node (free running) + swingup for ``--realtime-s`` s of wall time.
-   A missed period is one whose step never ran (the sim catches up on late timer ticks, up to
-   50 steps at once, and skips beyond that); counted by the sim and, as gaps in the
-   /joint_states stamps, by a third process. Steps that ran a period or more after their due
-   time are reported too. The sim -> controller -> sim latency is the sim's own measure: from
-   publishing a state to the arrival of the next command (p50 / p99).
-2. Lockstep: sim_node + swingup alone for ``--lockstep-sim-s`` s of wall time, then the
-   whole graph (``armctl launch arm_bringup swingup``, with the recorder) for
-   ``--lockstep-sim-s`` s of sim time; steps per second from the sim's statistics line.
-3. Baseline: the headless episode (arm_controller.episode.simulate, same controller, plant
-   and limits, one process, no DDS) over the same sim time.
+1. Real time at 1 kHz: sim_node (free running) + swingup (lai2011) for ``--realtime-s`` s; a
+   plain rclpy subscriber (tests/peers/plain_peer.py, nothing of the project) counts the
+   /joint_states it receives and the stamps missing between them. The sim reports skipped
+   periods (steps it never ran) and late ones, and its state -> command latency.
+2. Lockstep, ``armctl launch arm_bringup swingup`` with ``--set swingup.controller=lai2011``
+   (35 us a step, so the figures are the graph's transport) for ``--lockstep-sim-s`` s of sim
+   time: separate processes with the EventsExecutor (the default), the same with
+   SingleThreadedExecutors (``ARM_EXECUTOR=single``), and composed in one process
+   (``--compose``); steps per second from the sim's statistics line.
+3. The demo: the graph file as shipped (torque_limited, until balance is held 2 s), wall time
+   of the whole launch, separate processes and composed (target <= 20 s).
+4. Baseline: the headless episode (arm_controller.episode.simulate, same law, plant, limits,
+   one process, no DDS) over the same sim time.
+``--profile`` adds a cProfile of the composed lockstep graph: where one round trip's time goes.
 
-Every section runs the lai2011 law (35 us a step), so the numbers are the graph's transport;
-the graph file's torque_limited law adds ~0.5 ms of compute per step in lockstep.
-Targets (issue 6): missed periods < 1 %, lockstep >= 5x real time (5000 steps/s at 1 kHz).
-Ratios are printed, never asserted: this machine's load decides them. Each section uses its
-own ROS_DOMAIN_ID and the runtime's shipped loopback Cyclone config.
+Targets (issue 10, item 6): < 1 % missed periods at the peer; lockstep >= 2x real time, goal 3x.
+Ratios are printed, never asserted: this machine's load decides them (2 cores, shared).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
+import json
 import math
 import os
+import pstats
 import re
 import signal
 import subprocess
@@ -33,22 +37,28 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-from arm_tools.embedded.dds import loopback_config_path
-
+ROOT = Path(__file__).resolve().parent.parent
+PEER = ROOT / "tests" / "peers" / "plain_peer.py"
 ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
 STATS = re.compile(r"(\d+) steps \(([\d.]+) s sim time\) in ([\d.]+) s wall: (\d+) steps/s.*"
                    r"late periods (\d+), skipped periods (\d+).*"
                    r"latency p50 ([\d.na]+) us p99 ([\d.na]+) us")
 
 
-def _env(section: int) -> dict[str, str]:
-    # A domain per section and per process, so a concurrent test run does not cross-talk.
-    domain = 1 + (os.getpid() * 7 + section * 61) % 232
+def _env(section: int, **extra: str) -> dict[str, str]:
+    # A domain per section and per process (100..229), discovery on this machine only.
     env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain), CYCLONEDDS_URI=loopback_config_path().as_uri(),
-               ARM_RUNTIME="embedded", PYTHONUNBUFFERED="1")
+    env.update(ROS_DOMAIN_ID=str(100 + (os.getpid() * 7 + section * 13) % 130),
+               ROS_AUTOMATIC_DISCOVERY_RANGE=os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+               or "LOCALHOST", PYTHONUNBUFFERED="1", **extra)
     return env
+
+
+def _start(argv: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
 
 
 def _stop(proc: subprocess.Popen[str]) -> str:
@@ -62,11 +72,6 @@ def _stop(proc: subprocess.Popen[str]) -> str:
     return out or ""
 
 
-def _start(argv: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
-    return subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
-
-
 def _stats(text: str) -> dict[str, float]:
     match = STATS.search(text)
     if match is None:
@@ -75,79 +80,53 @@ def _stats(text: str) -> dict[str, float]:
     return {k: float(v) for k, v in zip(keys, match.groups(), strict=True)}
 
 
-def realtime(seconds: float) -> dict[str, float]:
-    """Free-running sim + controller; stamp gaps seen by a separate subscriber process."""
+def realtime(seconds: float) -> dict[str, Any]:
+    """Free-running sim + controller; what a plain subscriber process receives."""
+    from arm_tools.launch import node_command
+
     env = _env(1)
-    sim = _start([*ARMCTL, "run", "arm_sim", "sim_node", "--ros-args", "-p",
-                  "command_timeout:=0.5"], env)
-    ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", "--ros-args", "-p",
-                   "torque_limits:=[30.0, 40.0]"], env)
-    probe_code = (
-        "import sys, time\n"
-        "from arm_tools import rclpy_api as rclpy\n"
-        "rclpy.init()\n"
-        "node = rclpy.Node('bench_probe')\n"
-        "stamps = []\n"
-        "JS = rclpy.get_message('sensor_msgs/msg/JointState')\n"
-        "def cb(m):\n"
-        "    stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)\n"
-        "node.create_subscription(JS, '/joint_states', cb, 1000)\n"
-        "ex = rclpy.SingleThreadedExecutor(); ex.add_node(node)\n"
-        "t0 = None\n"
-        f"while t0 is None or time.monotonic() - t0 < {seconds}:\n"
-        "    ex.spin_once(timeout_sec=0.05)\n"
-        "    if t0 is None and len(stamps) > 100:\n"
-        "        t0 = time.monotonic(); stamps.clear()\n"
-        "gaps = [b - a for a, b in zip(stamps, stamps[1:])]\n"
-        "missed = sum(max(0, round(g / 1e6) - 1) for g in gaps if g > 1.5e6)\n"
-        "print('PROBE', len(stamps), missed, flush=True)\n"
-    )
+    sim = _start(node_command("arm_sim", "sim_node", ["--ros-args", "-p",
+                                                      "command_timeout:=0.5"]), env)
+    ctrl = _start(node_command("arm_controller", "swingup", [
+        "--ros-args", "-p", "torque_limits:=[30.0, 40.0]", "-p", "controller:=lai2011"]), env)
     try:
-        probe = subprocess.run([sys.executable, "-c", probe_code], env=env, capture_output=True,
-                               text=True, timeout=seconds + 120)
+        peer = subprocess.run([sys.executable, str(PEER), "hz", str(seconds)], env=env,
+                              capture_output=True, text=True, timeout=seconds + 120)
     finally:
         ctrl_out = _stop(ctrl)
         sim_out = _stop(sim)
-    match = re.search(r"PROBE (\d+) (\d+)", probe.stdout)
-    if match is None:
-        raise RuntimeError(f"probe failed: {probe.stdout}{probe.stderr}{ctrl_out[-500:]}")
+    if peer.returncode != 0:
+        raise RuntimeError(f"peer failed: {peer.stdout}{peer.stderr}{ctrl_out[-500:]}")
+    seen: dict[str, Any] = json.loads(peer.stdout.strip().splitlines()[-1])
     stats = _stats(sim_out)
-    received, missed = (int(v) for v in match.groups())
-    return {**stats, "received": received, "probe_missed": missed,
-            "sim_late_fraction": stats["late"] / max(stats["steps"], 1.0),
+    return {**stats, **seen,
+            "peer_missed_fraction": seen["missed_periods"] / max(seen["expected"], 1),
             "sim_skipped_fraction": stats["skipped"] / max(stats["steps"] + stats["skipped"], 1),
-            "probe_missed_fraction": missed / max(received + missed, 1)}
+            "sim_late_fraction": stats["late"] / max(stats["steps"], 1.0)}
 
 
-def lockstep_pair(wall_s: float) -> dict[str, float]:
-    """sim_node in lockstep with swingup only (no recorder, no server) for ``wall_s``."""
-    from arm_bringup.graph import params_file
-
-    env = _env(3)
-    params = ["--ros-args", "--params-file", str(params_file())]
-    ctrl = _start([*ARMCTL, "run", "arm_controller", "swingup", *params, "-p",
-                   "controller:=lai2011"], env)
-    sim = _start([*ARMCTL, "run", "arm_sim", "sim_node", *params, "-p", "start_subscribers:=1"],
-                 env)
-    try:
-        time.sleep(wall_s + 4.0)        # + start-up (imports, discovery, the 0.5 s settle)
-    finally:
-        sim_out = _stop(sim)
-        _stop(ctrl)
-    return _stats(sim_out)
-
-
-def lockstep(sim_s: float) -> dict[str, float]:
-    env = _env(2)
+def launch(section: int, sets: list[str], *, compose: bool = False,
+           executor: str | None = None, timeout_s: float = 300.0) -> dict[str, float]:
+    """One ``armctl launch arm_bringup swingup``: the sim's statistics and the launch's wall."""
+    env = _env(section, **({"ARM_EXECUTOR": executor} if executor else {}))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        proc = subprocess.run(
-            [*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out), "--no-plots",
-             "--timeout", str(60 + 20 * sim_s), "--set", f"graph_recorder.max_sim_time={sim_s}",
-             "--set", "swingup.controller=lai2011"],
-            env=env, capture_output=True, text=True, timeout=120 + 30 * sim_s)
-        log = (out / "logs" / "sim_node.log").read_text() if out.exists() else proc.stdout
-        return _stats(log)
+        argv = [*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out), "--no-plots",
+                "--timeout", str(timeout_s), *[a for s in sets for a in ("--set", s)]]
+        if compose:
+            argv.append("--compose")
+        start = time.monotonic()
+        proc = subprocess.run(argv, env=env, capture_output=True, text=True,
+                              timeout=timeout_s + 60)
+        wall = time.monotonic() - start
+        logs = "".join(p.read_text() for p in (out / "logs").glob("*.log")) if out.exists() \
+            else ""
+        stats = _stats(logs or proc.stdout)
+        summary = json.loads((out / "summary.json").read_text()) \
+            if (out / "summary.json").exists() else {}
+    return {**stats, "launch_wall_s": wall,
+            "balanced": float(bool(summary.get("balanced"))),
+            "time_to_balance": float(summary.get("time_to_balance") or math.nan)}
 
 
 def headless(sim_s: float) -> dict[str, float]:
@@ -165,32 +144,77 @@ def headless(sim_s: float) -> dict[str, float]:
     return {"steps": result.steps, "wall_s": wall, "steps_per_s": result.steps / wall}
 
 
+def profile(sim_s: float) -> str:
+    """cProfile of the composed lockstep graph (lai2011) run in this process."""
+    import yaml
+    from arm_bringup import compose
+    from arm_bringup.graph import params_file
+
+    os.environ.update(_env(9))
+    with tempfile.TemporaryDirectory() as tmp:
+        params = yaml.safe_load(params_file().read_text())
+        params["graph_recorder"]["ros__parameters"].update(output=f"{tmp}/bag",
+                                                           max_sim_time=sim_s)
+        params["swingup"]["ros__parameters"]["controller"] = "lai2011"
+        params["controllability_server"]["ros__parameters"]["warm_up"] = False
+        path = Path(tmp) / "params.yaml"
+        path.write_text(yaml.safe_dump(params))
+        prof = cProfile.Profile()
+        prof.enable()
+        compose.main(["graph_container", "swingup", "--ros-args", "--params-file", str(path)])
+        prof.disable()
+    text = io.StringIO()
+    stats = pstats.Stats(prof, stream=text)
+    stats.sort_stats("tottime").print_stats(18)
+    steps = round(sim_s * 1000) + 1
+    return f"(per lockstep step: divide by ~{steps} steps)\n" + "\n".join(
+        line for line in text.getvalue().splitlines() if line.strip())[:6000]
+
+
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument("--realtime-s", type=float, default=10.0)
     parser.add_argument("--lockstep-sim-s", type=float, default=10.0)
+    parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--skip-demo", action="store_true", help="leave out section 3")
     args = parser.parse_args()
-    load = os.getloadavg()[0]
-    print(f"bench_graph: {os.cpu_count()} CPUs, load average {load:.1f}", flush=True)
+    print(f"bench_graph: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}, "
+          f"discovery {_env(0)['ROS_AUTOMATIC_DISCOVERY_RANGE']}", flush=True)
 
     rt = realtime(args.realtime_s)
-    print(f"real time 1 kHz, {rt['wall_s']:.1f} s, {int(rt['steps'])} steps: skipped periods "
-          f"{int(rt['skipped'])} ({rt['sim_skipped_fraction']:.2%}; target < 1 %), steps run "
-          f">= 1 period late {int(rt['late'])} ({rt['sim_late_fraction']:.2%}); subscriber "
-          f"side: {int(rt['probe_missed'])} of {int(rt['received'] + rt['probe_missed'])} states "
-          f"missing ({rt['probe_missed_fraction']:.2%}); sim -> controller -> sim latency p50 "
-          f"{rt['p50_us']:.0f} us, p99 {rt['p99_us']:.0f} us", flush=True)
+    print(f"real time 1 kHz, {rt['wall_s']:.1f} s at the peer: received {rt['received']} "
+          f"({rt['rate_hz']:.0f} Hz) of {rt['expected']} periods: missed "
+          f"{rt['missed_periods']} ({rt['peer_missed_fraction']:.2%}; target < 1 %), stamp "
+          f"gaps {rt['missing']}, largest gap "
+          f"{rt['max_gap_ns'] / 1e6:.1f} ms; sim: skipped periods {int(rt['skipped'])} "
+          f"({rt['sim_skipped_fraction']:.2%}), steps >= 1 period late {int(rt['late'])} "
+          f"({rt['sim_late_fraction']:.2%}); state -> command latency p50 {rt['p50_us']:.0f} us, "
+          f"p99 {rt['p99_us']:.0f} us", flush=True)
 
-    pair = lockstep_pair(args.lockstep_sim_s)
-    print(f"lockstep sim + controller only: {pair['steps_per_s']:.0f} steps/s = "
-          f"{pair['steps_per_s'] / 1000:.2f}x real time", flush=True)
-    ls = lockstep(args.lockstep_sim_s)
     base = headless(args.lockstep_sim_s)
-    print(f"lockstep graph: {ls['steps_per_s']:.0f} steps/s = {ls['steps_per_s'] / 1000:.2f}x "
-          f"real time at 1 kHz (target >= 5x); round trip p50 {ls['p50_us']:.0f} us, p99 "
-          f"{ls['p99_us']:.0f} us", flush=True)
-    print(f"headless episode (same run): {base['steps_per_s']:.0f} steps/s; lockstep graph / "
-          f"headless = {ls['steps_per_s'] / base['steps_per_s']:.3f}", flush=True)
+    sets = ["swingup.controller=lai2011", f"graph_recorder.max_sim_time={args.lockstep_sim_s}"]
+    variants: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("processes, EventsExecutor", {}),
+        ("processes, SingleThreadedExecutor", {"executor": "single"}),
+        ("composed (one process), EventsExecutor", {"compose": True}))
+    for label, kwargs in variants:
+        ls = launch(2, sets, **kwargs)
+        print(f"lockstep graph, {label}: {ls['steps_per_s']:.0f} steps/s = "
+              f"{ls['steps_per_s'] / 1000:.2f}x real time (target >= 2x, goal 3x); "
+              f"state -> command p50 {ls['p50_us']:.0f} us, p99 {ls['p99_us']:.0f} us; "
+              f"launch wall {ls['launch_wall_s']:.1f} s; / headless "
+              f"{ls['steps_per_s'] / base['steps_per_s']:.3f}", flush=True)
+    print(f"headless episode (same run): {base['steps_per_s']:.0f} steps/s", flush=True)
+
+    if not args.skip_demo:
+        for label, compose in (("processes", False), ("composed", True)):
+            demo = launch(3, [], compose=compose)
+            print(f"demo graph as shipped (torque_limited), {label}: launch wall "
+                  f"{demo['launch_wall_s']:.1f} s (target <= 20 s), balanced "
+                  f"{bool(demo['balanced'])} at t = {demo['time_to_balance']:.3f} s, sim "
+                  f"{demo['steps_per_s'] / 1000:.2f}x real time", flush=True)
+    if args.profile:
+        print(profile(min(args.lockstep_sim_s, 5.0)), flush=True)
     return 0
 
 

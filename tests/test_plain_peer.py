@@ -54,6 +54,7 @@ def test_plain_peer_sees_the_sim_in_real_time_and_uses_its_services(
     assert rate["wall_s"] >= 5.0 and rate["rate_hz"] >= 950.0, rate
     assert rate["median_gap_ns"] == 1_000_000, rate            # stamps 1 ms apart: 1 kHz
     assert rate["stamp_span_s"] >= 4.9, rate                   # the sim ran in real time
+    assert rate["missed_periods"] <= 0.05 * rate["expected"], rate
 
     answer = _peer(ros_env, "controllability")
     assert answer["success"] is True, answer

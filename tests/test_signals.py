@@ -99,3 +99,22 @@ def test_recorder_exits_0_on_a_signal_and_keeps_its_bag(ros_env: dict[str, str],
     # Once the recorder was up, a signal still leaves a readable (empty) bag behind.
     late = tmp_path / f"bag{len(delays) - 1}"
     assert (late / "metadata.yaml").exists(), sorted(p.name for p in late.iterdir())
+
+
+def test_composed_graph_exits_0_on_a_signal_at_any_moment(ros_env: dict[str, str],
+                                                          tmp_path: Path) -> None:
+    import yaml
+    from arm_bringup.graph import params_file
+
+    results = []
+    for k, delay in enumerate(_delays(5, 6.0)):
+        params = yaml.safe_load(params_file().read_text())
+        params["graph_recorder"]["ros__parameters"]["output"] = str(tmp_path / f"bag{k}")
+        params["swingup"]["ros__parameters"]["controller"] = "lai2011"
+        path = tmp_path / f"params{k}.yaml"
+        path.write_text(yaml.safe_dump(params))
+        argv = node_command("arm_bringup", "graph_container",
+                            ["swingup", "--ros-args", "--params-file", str(path)])
+        results += _signal_runs(argv, [delay], ros_env)
+    _check(results)
+    assert "steps/s" in results[-1][3], results[-1][3][-500:]     # it ran in lockstep

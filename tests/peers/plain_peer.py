@@ -46,9 +46,14 @@ def hz(node: Node, seconds: float) -> dict[str, Any]:
     gaps = [b - a for a, b in itertools.pairwise(stamps)]
     period = sorted(gaps)[len(gaps) // 2] if gaps else 0
     missing = sum(max(0, round(g / period) - 1) for g in gaps) if period else 0
+    # Periods of the window that no received state stands for: a sim that falls behind real
+    # time sends gap-free stamps, but fewer of them than the wall clock asks for.
+    expected = round(wall * 1e9 / period) if period else 0
     return {"received": len(stamps), "wall_s": wall, "rate_hz": len(stamps) / wall,
             "median_gap_ns": period, "max_gap_ns": max(gaps, default=0),
-            "missing": missing, "stamp_span_s": (stamps[-1] - stamps[0]) * 1e-9 if stamps else 0}
+            "missing": missing, "expected": expected,
+            "missed_periods": max(0, expected - len(stamps)),
+            "stamp_span_s": (stamps[-1] - stamps[0]) * 1e-9 if stamps else 0}
 
 
 def _call(node: Node, srv_type: Any, name: str, request: Any) -> Any:

@@ -96,9 +96,12 @@ class RecorderNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"dropping a malformed message on {topic}: {exc}")
             return
-        self._write(self.orderer.release())
+        safe = self.orderer.safe_ns()
         cutoff = self.rule.cutoff_ns()
-        if cutoff is not None and self.orderer.safe_ns() > cutoff:
+        if cutoff is None or safe <= cutoff:
+            self._write(self.orderer.release(until_ns=safe - 1))
+            cutoff = self.rule.cutoff_ns()      # a balance status may have set it
+        if cutoff is not None and safe > cutoff:
             # Everything up to the cutoff is in (the watermark is past it): complete.
             self._write(self.orderer.release(until_ns=cutoff))
             self.finish(f"stop rule reached at t = {cutoff * 1e-9:.3f} s "

@@ -167,7 +167,13 @@ def make_executor(kind: str | None = None, context: Context | None = None) -> Ex
 
 def spin_until(executor: Executor, stop: StopRequest,
                done: Callable[[], bool] | None = None) -> None:
-    """Spin in slices until ``stop`` is set, ``done()`` is true or the context shuts down."""
+    """Spin until ``stop`` is set, ``done()`` is true or the context shuts down.
+
+    One callback per ``spin_once``, so the flags are looked at between any two. (The
+    EventsExecutor's ``spin_until_future_complete`` would save this Python loop, but while
+    events keep coming it does not return at its timeout: measured, a busy lockstep graph
+    never came back to look at ``done``.)
+    """
     ok = executor.context.ok
     while not stop and ok() and not (done is not None and done()):
         executor.spin_once(timeout_sec=SLICE_S)
