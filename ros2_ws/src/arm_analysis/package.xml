@@ -13,6 +13,8 @@
   <exec_depend>arm_model</exec_depend>
   <exec_depend>arm_tools</exec_depend>
   <exec_depend>arm_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sympy</exec_depend>

@@ -3,14 +3,22 @@
 The swing-up graph of ``arm_bringup.graph.SWINGUP`` (the same description ``armctl launch
 arm_bringup swingup`` starts) with ``config/swingup.yaml``: sim_node in lockstep, swingup,
 controllability_server and graph_recorder, plus robot_state_publisher with ``urdf/arm.urdf``
-(for RViz). The launch shuts down when the recorder has finished (balance held for
-``hold_s`` of sim time, or ``max_sim_time``). Set RMW_IMPLEMENTATION=rmw_cyclonedds_cpp to
-talk to embedded-runtime processes (services need it).
+(for RViz), each its own process. The launch shuts down when the recorder has finished
+(balance held for ``hold_s`` of sim time, or ``max_sim_time``). Discovery stays on this
+machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the environment sets a range:
+export ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (or ``ROS_STATIC_PEERS``) to reach a robot.
 """
+
+import os
 
 from arm_bringup.graph import SWINGUP, params_file, urdf_file
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    RegisterEventHandler,
+    SetEnvironmentVariable,
+)
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
@@ -29,6 +37,9 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("rviz_description", default_value="true",
                               description="start robot_state_publisher with the URDF"),
     ]
+    if not os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        # Fast DDS would multicast discovery out of every interface otherwise.
+        actions.append(SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"))
     recorder = None
     for spec in SWINGUP:
         node_params: list = [params]

@@ -37,8 +37,8 @@ def test_colcon_builds_every_ament_python_package(tmp_path: Path) -> None:
     if colcon is None:
         pytest.skip("colcon is not installed (pip install -c constraints.txt "
                     "colcon-common-extensions)")
-    # arm_interfaces is ament_cmake + rosidl: it needs a ROS 2 installation to build, so it
-    # is ignored here (its .msg/.srv files are read at run time by the embedded runtime).
+    # arm_interfaces is ament_cmake + rosidl (built by `make build` with the wheels' toolchain,
+    # ~20 s): left out here so this test checks the Python packages' layout quickly.
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     result = subprocess.run(
         [colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths", str(SRC),
@@ -138,7 +138,8 @@ class _Recorded:
 def _fake_launch_modules(monkeypatch: pytest.MonkeyPatch) -> None:
     names = {
         "launch": ["LaunchDescription"],
-        "launch.actions": ["DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler"],
+        "launch.actions": ["DeclareLaunchArgument", "EmitEvent", "RegisterEventHandler",
+                           "SetEnvironmentVariable"],
         "launch.conditions": ["IfCondition"],
         "launch.event_handlers": ["OnProcessExit"],
         "launch.events": ["Shutdown"],
@@ -155,9 +156,10 @@ def _fake_launch_modules(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_launch_file_starts_the_graph_description(monkeypatch: pytest.MonkeyPatch) -> None:
-    """ROS 2 is not installed here: run the launch file against stand-ins of launch and
-    launch_ros and check what it asks them to start."""
+    """launch and launch_ros have no wheels: run the launch file against stand-ins of them
+    and check what it asks them to start."""
     _fake_launch_modules(monkeypatch)
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
     path = SRC / "arm_bringup" / "launch" / "swingup.launch.py"
     namespace: dict[str, Any] = {}
     exec(compile(path.read_text(), str(path), "exec"), namespace)
@@ -180,3 +182,8 @@ def test_launch_file_starts_the_graph_description(monkeypatch: pytest.MonkeyPatc
     assert type(on_exit.kwargs["on_exit"][0].kwargs["event"]).__name__ == "Shutdown"
     declared = {a.args[0] for a in actions if type(a).__name__ == "DeclareLaunchArgument"}
     assert declared == {"bag", "hold_s", "rviz_description"}
+    env = [a.args for a in actions if type(a).__name__ == "SetEnvironmentVariable"]
+    assert env == [("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]     # unset: this machine
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    again = namespace["generate_launch_description"]().args[0]
+    assert not [a for a in again if type(a).__name__ == "SetEnvironmentVariable"]

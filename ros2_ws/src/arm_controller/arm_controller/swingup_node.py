@@ -8,9 +8,14 @@ as time and publishes the active-joint torques on ``/effort_controller/commands`
 ``status_rate_hz`` of state time. Status timing follows the state stamps, not a wall timer, so
 a lockstep run publishes the same statuses every time.
 
+States are read and commands written pre-serialized (:mod:`arm_tools.wire`; any other
+JointState layout is deserialized in full); the status is a message with zeroed CDR padding.
+With ``wait_for_recorder`` the first state is answered only once a recorder is matched on the
+commands and the status (plus half a second), so a lockstep bag holds every command from t = 0.
+
 Parameters: ``model``, ``controller``, ``torque_limits``, ``status_rate_hz``,
-``compute_time_in_status`` and every parameter of the chosen controller as
-``<controller>.<name>`` (e.g. ``lai2011.eta1``), with the controller's defaults.
+``compute_time_in_status``, ``wait_for_recorder`` and every parameter of the chosen controller
+as ``<controller>.<name>`` (e.g. ``lai2011.eta1``), with the controller's defaults.
 """
 
 from __future__ import annotations

@@ -12,7 +12,11 @@ Services
   ``~/reset`` (std_srvs/Trigger), ``~/set_state`` (arm_interfaces/SetState), ``~/pause``
   (std_srvs/SetBool), ``~/step`` (std_srvs/Trigger, one period while paused).
 
-Everything that is not message translation lives in :mod:`arm_sim.plant`.
+/joint_states goes out pre-serialized and commands are read from raw samples
+(:mod:`arm_tools.wire`): a message object per step costs more than the step. On the way out
+(SIGINT/SIGTERM) a statistics line is logged: steps/s, real-time factor, late and skipped
+periods, state -> command latency. Everything that is not message translation lives in
+:mod:`arm_sim.plant`.
 """
 
 from __future__ import annotations

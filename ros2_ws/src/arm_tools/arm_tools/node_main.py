@@ -3,13 +3,15 @@
 ::
 
     def main(args: list[str] | None = None) -> int:
-        return run_node(SimNode, args, "sim_node", on_exit=lambda n: n.get_logger().info(...))
+        return run_node(SimNode, args, "sim_node", on_exit=SimNode.on_exit)
+
+    run_nodes([make_a, make_b], args, "graph_container", done=..., on_exit=...)  # composition
 
 Why not ``rclpy.spin`` with rclpy's own signal handlers: those shut the context down from the
 signal handler while a callback may still be running, and that callback then fails with
 ``RCLError: publisher's context is invalid`` or ``failed to initialize wait set`` (measured on
-the Jazzy wheels). Here SIGINT and SIGTERM only set a flag; the executor is spun in slices of at
-most ``SLICE_S`` and stops between callbacks, then ``on_exit`` runs (the context is still valid,
+the Jazzy wheels). Here SIGINT and SIGTERM only set a flag; the executor is spun one callback
+at a time (waiting at most ``SLICE_S``) and stops between callbacks, then ``on_exit`` runs (the context is still valid,
 so its log lines reach /rosout), the node is destroyed and the context shut down. Exit code 0.
 
 A signal while the node is still being constructed (a controller planning its swing-up) ends
@@ -22,6 +24,11 @@ interpreter's own start-up, before any Python code runs, keeps the default signa
 
 A node whose constructor rejects its parameters (a ``ValueError``/``FileNotFoundError`` naming
 the parameter and its range) is a usage error: the message is logged, exit code 2, no traceback.
+
+Executor: ``executor="events"`` (the default; rclpy.experimental.EventsExecutor, about four
+times the lockstep round trips of the other here) or ``"single"`` (SingleThreadedExecutor);
+``ARM_EXECUTOR`` overrides the default for a whole launch. Both pass tests/test_executors.py
+(1 kHz wall timers, services, sim time from /clock, stopping between callbacks).
 """
 
 from __future__ import annotations
