@@ -6,8 +6,8 @@ deterministic order (:mod:`arm_bringup.recorder_core`: a message is written once
 is past its stamp), so two lockstep runs give identical bags, whether the nodes run as separate
 processes or composed in one (``ros2 bag record --use-sim-time`` stamps with arrival time
 instead). The messages are recorded as received (``raw=True``); the graph's publishers zero
-their CDR padding (:mod:`arm_tools.wire`), which makes equal messages equal bytes. It stops by itself
-when balance was held for ``hold_s`` or at ``max_sim_time``; SIGINT writes what it has.
+their CDR padding (:mod:`arm_tools.wire`), which makes equal messages equal bytes. It stops by
+itself when balance was held for ``hold_s`` or at ``max_sim_time``; SIGINT writes what it has.
 Chunks are closed at every whole second of sim time (deterministic), and after one second of
 wall time without new data (a stalled or dying graph still has everything on disk).
 

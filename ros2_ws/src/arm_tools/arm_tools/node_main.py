@@ -11,8 +11,9 @@ Why not ``rclpy.spin`` with rclpy's own signal handlers: those shut the context 
 signal handler while a callback may still be running, and that callback then fails with
 ``RCLError: publisher's context is invalid`` or ``failed to initialize wait set`` (measured on
 the Jazzy wheels). Here SIGINT and SIGTERM only set a flag; the executor is spun one callback
-at a time (waiting at most ``SLICE_S``) and stops between callbacks, then ``on_exit`` runs (the context is still valid,
-so its log lines reach /rosout), the node is destroyed and the context shut down. Exit code 0.
+at a time (waiting at most ``SLICE_S``) and stops between callbacks, then ``on_exit`` runs
+(the context is still valid, so its log lines reach /rosout), the node is destroyed and the
+context shut down. Exit code 0.
 
 A signal while the node is still being constructed (a controller planning its swing-up) ends
 the process at once, also with exit code 0. So does one while the executable is still importing
