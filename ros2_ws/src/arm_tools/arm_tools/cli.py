@@ -13,21 +13,44 @@ Exit codes: bad input is ``armctl: error: ...`` with exit code 2 (every validati
 the project is a ``ValueError``/``TypeError`` subclass that names the field and its range); a
 node, service or topic that is not there is ``armctl: ...`` with exit code 1
 (``arm_tools.errors.GraphLookupError``); SIGINT or SIGTERM end any verb with exit code 0 and no
-traceback (the graph verbs stop between callbacks, see ``arm_tools.verbs.cli_node``; before and
-after that, a signal ends the process at once).
+traceback: the graph verbs stop between callbacks (``arm_tools.verbs.cli_node``); elsewhere in
+``main`` a signal raises KeyboardInterrupt, which ends it; from the first line of this module
+until ``main`` runs (imports) it ends the process at once. Only the interpreter's own start-up
+(before this module runs) keeps the default actions.
 """
 
 from __future__ import annotations
 
-import argparse
+import contextlib
+import os
 import signal
 import sys
-from collections.abc import Callable, Sequence
-from importlib.metadata import entry_points
-from pathlib import Path
+import threading
 from types import FrameType
 
-from arm_tools.errors import GraphLookupError
+
+def _exit_at_once(_signum: int, _frame: FrameType | None) -> None:
+    # Before main() has opened anything there is nothing to close: a quiet, complete stop.
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # e.g. a reentrant flush: the exit matters more
+            stream.flush()
+    os._exit(0)
+
+
+# Run as the armctl program (not imported by a test or another tool): handle SIGINT/SIGTERM
+# from here on, before the imports below (tens of ms, seconds on a loaded machine).
+_AS_PROGRAM = (__name__ == "__main__" or os.path.basename(sys.argv[0]) == "armctl") and (
+    threading.current_thread() is threading.main_thread())
+if _AS_PROGRAM:
+    signal.signal(signal.SIGINT, _exit_at_once)
+    signal.signal(signal.SIGTERM, _exit_at_once)
+
+import argparse  # noqa: E402 - after the signal guard on purpose
+from collections.abc import Callable, Sequence  # noqa: E402
+from importlib.metadata import entry_points  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from arm_tools.errors import GraphLookupError  # noqa: E402
 
 VERBS_GROUP = "armctl.verbs"
 REPRODUCERS_GROUP = "armctl.reproducers"
@@ -102,6 +125,20 @@ def _name_error(exc: BaseException) -> bool:
                                   "InvalidNodeNameException", "InvalidNamespaceException")
 
 
+def _stopped() -> int:
+    """Exit code 0 after a signal; as a program, exit right here.
+
+    Why not return: when the KeyboardInterrupt crossed C code that evaluates Python through
+    ``PyRun_String`` (rclpy's ``_rclpy_pybind11`` does), CPython marks it "unhandled" even
+    though it was caught here, and at interpreter exit kills the process with SIGINT (exit
+    status -2 after a SIGTERM, measured while rclpy was being imported).
+    Everything this process opened is closed by now, so skipping finalization loses nothing.
+    """
+    if _AS_PROGRAM:
+        _exit_at_once(0, None)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one verb; the exit code (see the module docstring)."""
     # Outside a verb's spin loop SIGINT and SIGTERM raise KeyboardInterrupt: a quiet exit 0.
@@ -112,10 +149,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         code: int = args.func(args)
     except KeyboardInterrupt:
-        return 0  # a requested stop
+        return _stopped()  # a requested stop
     except (ValueError, TypeError, FileNotFoundError) as exc:
         if _signalled:
-            return 0  # e.g. an import that the interrupt broke
+            return _stopped()  # e.g. an import that the interrupt broke
         print(f"armctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except GraphLookupError as exc:
@@ -123,7 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_NOT_FOUND
     except Exception as exc:
         if _signalled:
-            return 0
+            return _stopped()
         if not _name_error(exc):
             raise
         print(f"armctl: error: {exc}", file=sys.stderr)

@@ -69,20 +69,38 @@ def test_verbs_while_running(signum: int, tmp_path: Path, spawn: Any, probe: Any
         assert sum(1 for _ in reader.messages()) == reader.message_count
 
 
+def _wait_for_own_handlers(pid: int, timeout: float = 20.0) -> None:
+    """Until armctl's code has its SIGTERM handler in place (bit 15 of SigCgt in /proc).
+
+    Before that only the interpreter's own start-up runs (site, the wheels' bootstrapper,
+    runpy), where signals keep their default actions: not the project's to handle.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = Path(f"/proc/{pid}/status").read_text()
+        caught = int(next(line.split()[1] for line in status.splitlines()
+                          if line.startswith("SigCgt:")), 16)
+        if caught & (1 << (signal.SIGTERM - 1)):
+            return
+        time.sleep(0.002)
+    raise AssertionError("armctl never installed its signal handlers")
+
+
 @pytest.mark.parametrize("signum", SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_record_signalled_at_any_moment(signum: int, tmp_path: Path, spawn: Any, probe: Any,
                                         armctl: Any) -> None:
-    """From just after start-up (imports, rclpy init, discovery) to recording: always exit 0,
+    """From armctl's first line (imports, rclpy init, discovery) to recording: always exit 0,
     and whenever the bag was created it is complete."""
     spawn(probe("talker")).read_json("ready")
-    for i, delay in enumerate((0.3, 0.5, 0.7, 0.9, 1.2, 1.6, 2.2)):
+    for i, delay in enumerate((0.0, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.8, 1.2, 1.8)):
         out = tmp_path / f"bag{i}"
         proc = spawn(armctl("bag", "record", "-o", str(out), "/joint_states"))
+        _wait_for_own_handlers(proc.popen.pid)
         time.sleep(delay)
         try:
             _assert_clean(proc, signum)
         except AssertionError as exc:
-            raise AssertionError(f"signal after {delay} s: {exc}") from exc
+            raise AssertionError(f"signal {delay} s after the handlers: {exc}") from exc
         if out.exists():
             with Reader(out) as reader:
                 assert sum(1 for _ in reader.messages()) == reader.message_count
