@@ -157,7 +157,7 @@ class BagWriter:
         self, path: str | Path, storage: str = "mcap", *, flush_period_s: float = 1.0
     ) -> None:
         if storage not in STORAGES:
-            raise ValueError(f"storage must be one of {sorted(STORAGES)}, not {storage!r}")
+            raise BagError(f"storage must be one of {sorted(STORAGES)}, not {storage!r}")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])

@@ -9,6 +9,14 @@ that were asked for but are not there (a node, a service, a topic's publisher) a
 from __future__ import annotations
 
 
+class UsageError(ValueError):
+    """A command-line argument out of its allowed range or form (the text names both)."""
+
+
+class RosArgsError(UsageError):
+    """``--ros-args`` that rcl rejects (unknown flag, malformed ``-p``/``-r``, bad params file)."""
+
+
 class UnknownTypeError(ValueError):
     """A message or service type name that no installed interface package provides."""
 

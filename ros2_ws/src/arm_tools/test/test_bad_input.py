@@ -62,6 +62,10 @@ def test_play_unknown_topic(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
          "armctl: error: field 'data[0]' is a float64: expected a number, got 'a'"),
         (["topic", "pub", "-1", "bad name", "std_msgs/msg/String"],
          "armctl: error: Invalid topic name"),
+        (["topic", "echo", "/x", "std_msgs/msg/String", "--field", "nope"],
+         "armctl: error: --field 'nope': std_msgs/msg/String has no field 'nope'"),
+        (["run", "arm_sim", "sim_node", "--ros-args", "--bogus"],
+         "armctl: error: unknown --ros-args argument(s): ['--bogus']"),
     ],
 )
 def test_bad_input_in_a_process(args: list[str], text: str, armctl: Any, run: Any) -> None:

@@ -43,7 +43,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosgraph_msgs.msg import Clock
 
 from arm_tools.bag import BagReader, BagWriter, TopicInfo
-from arm_tools.errors import BagError, UnknownTypeError
+from arm_tools.errors import BagError, UnknownTypeError, UsageError
 from arm_tools.message_types import get_message, normalize_type_name
 from arm_tools.verbs.cli_node import (
     CliSession,
@@ -67,17 +67,17 @@ def _log(text: str) -> None:
 
 def _record(args: argparse.Namespace) -> int:
     if not args.all and not args.topics and not args.type:
-        raise ValueError("bag record needs topics, --type TOPIC:TYPE or -a/--all")
+        raise UsageError("bag record needs topics, --type TOPIC:TYPE or -a/--all")
     fixed: dict[str, str] = {}
     for item in args.type or []:
         topic, sep, type_name = item.partition(":")
         if not sep or not topic.startswith("/"):
-            raise ValueError(f"--type expects '/topic:pkg/msg/Type', got {item!r}")
+            raise UsageError(f"--type expects '/topic:pkg/msg/Type', got {item!r}")
         fixed[topic] = normalize_type_name(type_name)
         get_message(fixed[topic])
     out = Path(args.output or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
     if out.exists():
-        raise ValueError(f"output {str(out)!r} already exists (bag record -o needs a new path)")
+        raise UsageError(f"output {str(out)!r} already exists (bag record -o needs a new path)")
     with cli_session("bag_record") as cli, BagWriter(out, storage=args.storage) as bag:
         recorded: set[str] = set()
         skipped: set[str] = set()
@@ -138,9 +138,9 @@ def _play_qos(info: TopicInfo) -> QoSProfile:
 
 def _play(args: argparse.Namespace) -> int:
     if args.rate <= 0:
-        raise ValueError(f"--rate must be positive, got {args.rate}")
+        raise UsageError(f"--rate must be positive, got {args.rate}")
     if args.clock < 0:
-        raise ValueError(f"--clock must be a rate >= 0 Hz, got {args.clock}")
+        raise UsageError(f"--clock must be a rate >= 0 Hz, got {args.clock}")
     with BagReader(args.bag) as bag, cli_session("bag_play") as cli:
         topics = bag.topics()
         wanted = set(args.topics) if args.topics else set(topics)
@@ -208,7 +208,7 @@ def _recover(args: argparse.Namespace) -> int:
     from arm_tools.bag_recover import recover
 
     if Path(args.output).exists():
-        raise ValueError(f"output {args.output!r} already exists (recover writes a new bag)")
+        raise UsageError(f"output {args.output!r} already exists (recover writes a new bag)")
     count = recover(args.bag, args.output, storage=args.storage)
     print(f"recovered {count} messages into {args.output}")
     return 0

@@ -24,7 +24,7 @@ from pathlib import Path
 from ament_index_python.packages import PackageNotFoundError as AmentPackageNotFound
 from ament_index_python.packages import get_package_prefix
 
-from arm_tools.errors import ExecutableNotFoundError, PackageNotFoundError
+from arm_tools.errors import ExecutableNotFoundError, PackageNotFoundError, RosArgsError
 from arm_tools.verbs.cli_node import SubParsers
 
 
@@ -56,7 +56,7 @@ def command_line(package: str, executable: str, args: list[str]) -> list[str]:
 
 
 def check_ros_args(args: list[str]) -> None:
-    """ValueError naming the problem if rcl rejects the ``--ros-args`` part of ``args``."""
+    """RosArgsError naming the problem if rcl rejects the ``--ros-args`` part of ``args``."""
     if "--ros-args" not in args:
         return
     from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
@@ -67,10 +67,10 @@ def check_ros_args(args: list[str]) -> None:
         # Parses the arguments only: no node, no participant, no traffic.
         context.init(["armctl", *args])
     except UnknownROSArgsError as exc:
-        raise ValueError(f"unknown --ros-args argument(s): {exc}") from exc
+        raise RosArgsError(f"unknown --ros-args argument(s): {exc}") from exc
     except RCLError as exc:
         reason = str(exc).removeprefix("failed to initialize rcl: ").split(". Error:")[0]
-        raise ValueError(f"invalid --ros-args: {reason}") from exc
+        raise RosArgsError(f"invalid --ros-args: {reason}") from exc
     finally:
         context.try_shutdown()
 

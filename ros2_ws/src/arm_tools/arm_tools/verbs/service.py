@@ -18,7 +18,7 @@ import time
 
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from arm_tools.errors import GraphLookupError
+from arm_tools.errors import GraphLookupError, UsageError
 from arm_tools.message_types import get_service, normalize_type_name
 from arm_tools.message_yaml import message_from_yaml
 from arm_tools.verbs.cli_node import SubParsers, cli_session
@@ -39,7 +39,7 @@ def _call(args: argparse.Namespace) -> int:
     srv = get_service(normalize_type_name(args.type, "srv"))  # unknown type: exit 2
     request = message_from_yaml(srv.Request, args.values)      # bad values: exit 2
     if args.rate is not None and args.rate <= 0:
-        raise ValueError(f"--rate must be positive, got {args.rate}")
+        raise UsageError(f"--rate must be positive, got {args.rate}")
     with cli_session("service_call") as cli:
         client = cli.node.create_client(srv, args.service)
         if not cli.spin_until(client.service_is_ready, 0.5) and cli.running:

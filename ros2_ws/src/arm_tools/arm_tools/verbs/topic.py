@@ -26,8 +26,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from arm_tools.errors import GraphLookupError
-from arm_tools.message_types import get_message, normalize_type_name
+from arm_tools.errors import GraphLookupError, UsageError
+from arm_tools.message_types import get_message, normalize_type_name, type_name_of
 from arm_tools.message_yaml import message_from_yaml, message_to_yaml
 from arm_tools.verbs.cli_node import (
     CliSession,
@@ -81,7 +81,7 @@ def _select_field(msg: Any, path: str | None) -> Any:
     value = msg
     for part in path.split("."):
         if not hasattr(value, "get_fields_and_field_types") or not hasattr(value, part):
-            raise ValueError(f"--field {path!r}: the message has no field {part!r}")
+            raise UsageError(f"--field {path!r}: {type_name_of(msg)} has no field {part!r}")
         value = getattr(value, part)
     return value
 
@@ -90,12 +90,13 @@ def _echo(args: argparse.Namespace) -> int:
     if args.field:  # check the path before subscribing (exit 2 on a typo)
         for part in args.field.split("."):
             if not part.isidentifier():
-                raise ValueError(f"--field must be a dotted field path, got {args.field!r}")
+                raise UsageError(f"--field must be a dotted field path, got {args.field!r}")
     with cli_session("topic_echo") as cli:
         type_name = _resolve_type(cli, args.topic, args.type, args.timeout)
         if type_name is None:
             return 0  # a signal while waiting
         cls = get_message(type_name)
+        _select_field(cls(), args.field)  # a field the type lacks: exit 2 before subscribing
         limit = 1 if args.once else args.times
         count = 0
 
@@ -126,7 +127,7 @@ def _echo(args: argparse.Namespace) -> int:
 
 def _hz(args: argparse.Namespace) -> int:
     if args.window < 1:
-        raise ValueError(f"--window must be >= 1, got {args.window}")
+        raise UsageError(f"--window must be >= 1, got {args.window}")
     with cli_session("topic_hz") as cli:
         type_name = _resolve_type(cli, args.topic, args.type, args.timeout)
         if type_name is None:
@@ -159,7 +160,7 @@ def _hz(args: argparse.Namespace) -> int:
 def _pub(args: argparse.Namespace) -> int:
     msg = message_from_yaml(normalize_type_name(args.type), args.values)  # bad input: exit 2
     if args.rate < 0:
-        raise ValueError(f"--rate must be >= 0 (0: as fast as possible), got {args.rate}")
+        raise UsageError(f"--rate must be >= 0 (0: as fast as possible), got {args.rate}")
     times = 1 if args.once else args.times
     wait = args.wait_matching_subscriptions
     if wait is None:
