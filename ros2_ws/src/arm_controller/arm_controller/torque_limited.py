@@ -162,16 +162,21 @@ def pumping_guess(model: ArmModel, bounds: Array, gains: Sequence[float], durati
 
 def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_guess: Array,
               duration: float, bounds: Array, substeps: int = 4, weight_u: float = 1e-4,
-              weight_du: float = 1e-3, weight_v: float = 0.0,
-              iterations: int = 80) -> tuple[Array, Array, float]:
+              weight_du: float = 1e-3, weight_v: float = 0.0, max_rate: float = math.inf,
+              weight_turn: float = 0.0, iterations: int = 80) -> tuple[Array, Array, float]:
     """Multiple-shooting collocation of a swing-up within |u| <= bounds.
 
     Unknowns: the knot states X_1..X_{N-1} (X_0 = x_start, X_N = x_goal fixed) and the
     piecewise-constant torques u_k = bounds * tanh(w_k), so the bounds hold by construction.
     Residuals: the defects X_{k+1} - Phi(X_k, u_k) (Phi: ``substeps`` RK4 steps over one
     interval) and small regularizers sqrt(weight_u) u_k / bounds, sqrt(weight_du) (u_{k+1} -
-    u_k) / bounds (smooth, modest torques keep room for the tracking feedback). Solved by
+    u_k) / bounds (smooth, modest torques keep room for the tracking feedback); and the
+    rotation cost sqrt(weight_turn) (phi_{k+1} - phi_k) on the absolute
+    link angles phi = cumsum(q) (its square sums to h int |dphi/dt|^2 dt, which bounds the
+    total rotation: (int |dphi/dt| dt)^2 <= T int |dphi/dt|^2 dt). Solved by
     Levenberg-Marquardt with the exact sparse Jacobian (complex step).
+    With a finite ``max_rate`` the joint velocities of the free knots are max_rate * tanh(z)
+    (the bound |dq_i| <= max_rate holds at every knot by construction, as for the torques).
     Returns the knots (N+1, 6), the torques (N, 2) and the largest defect.
     """
     import scipy.sparse as sp  # planning only: kept off the import path
@@ -182,6 +187,8 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
     h = duration / n_int
     n_free = 6 * (n_int - 1)
     sw, sd, sv = math.sqrt(weight_u), math.sqrt(weight_du), math.sqrt(weight_v)
+    st = math.sqrt(weight_turn)
+    bounded = math.isfinite(max_rate)
     # Sparsity pattern (fixed): rows of defect k touch X_k, X_{k+1}, w_k.
     k_idx = np.arange(n_int)
     r6 = 6 * k_idx[:, None] + np.arange(6)[None, :]
@@ -194,8 +201,10 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
             nxt, jx, ju = _rk4_jacobians(c, xs[:-1], u, h, substeps)
         else:
             nxt, jx, ju = _rk4(c, xs[:-1], u, h, substeps), None, None
+        phi = np.cumsum(xs[:, :3], axis=1)
         res = np.concatenate([(xs[1:] - nxt).ravel(), sw * th.ravel(),
-                              sd * (th[1:] - th[:-1]).ravel(), sv * xf[:, 3:].ravel()])
+                              sd * (th[1:] - th[:-1]).ravel(), sv * xf[:, 3:].ravel(),
+                              st * (phi[1:] - phi[:-1]).ravel()])
         if not jac or jx is None or ju is None:
             return res, None
         du = bounds * (1.0 - th ** 2)
@@ -231,14 +240,45 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
         rows.append(base + 2 * (n_int - 1) + np.arange(3 * (n_int - 1)))
         cols.append((6 * np.arange(n_int - 1)[:, None] + 3 + np.arange(3)).ravel())
         vals.append(np.full(3 * (n_int - 1), sv))
+        # rotation: d(phi_{k+1} - phi_k)_j / d q_i = +1 (X_{k+1}) / -1 (X_k) for i <= j
+        base_t = base + 2 * (n_int - 1) + 3 * (n_int - 1)
+        for j in range(3):
+            for i in range(j + 1):
+                kk = k_idx[:-1]                      # X_{k+1} free for k <= N-2
+                rows.append(base_t + 3 * kk + j)
+                cols.append(6 * kk + i)
+                vals.append(np.full(kk.size, st))
+                kk = k_idx[1:]                       # X_k free for k >= 1
+                rows.append(base_t + 3 * kk + j)
+                cols.append(6 * (kk - 1) + i)
+                vals.append(np.full(kk.size, -st))
         matrix = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows),
                                                        np.concatenate(cols))),
                                shape=(res.size, n_free + 2 * n_int))
         return res, matrix
 
-    xf = np.array(x_guess[1:n_int], dtype=float)
+    def physical(zf: Array) -> Array:
+        """Free knots from the unknowns (velocities max_rate tanh(z) when bounded)."""
+        if not bounded:
+            return zf
+        out = zf.copy()
+        out[:, 3:] = max_rate * np.tanh(zf[:, 3:])
+        return out
+
+    def evaluate(zf: Array, w: Array, jac: bool) -> tuple[Array, Any]:
+        res, matrix = assemble(physical(zf), w, jac)
+        if matrix is not None and bounded:
+            scale = np.ones(n_free + 2 * n_int)
+            scale[:n_free].reshape(n_int - 1, 6)[:, 3:] = max_rate * (
+                1.0 - np.tanh(zf[:, 3:]) ** 2)
+            matrix = matrix @ sp.diags(scale)
+        return res, matrix
+
+    zf = np.array(x_guess[1:n_int], dtype=float)
+    if bounded:
+        zf[:, 3:] = np.arctanh(np.clip(zf[:, 3:] / max_rate, -0.999, 0.999))
     w = np.arctanh(np.clip(u_guess / bounds, -0.999, 0.999))
-    res, jac = assemble(xf, w, True)
+    res, jac = evaluate(zf, w, True)
     cost = float(res @ res)
     mu = 1e-2
     eye = sp.identity(n_free + 2 * n_int, format="csc")
@@ -246,20 +286,21 @@ def collocate(model: ArmModel, x_start: Array, x_goal: Array, x_guess: Array, u_
         assert jac is not None
         grad = jac.T @ res
         step = -spsolve((jac.T @ jac).tocsc() + mu * eye, grad)
-        xn = xf + step[:n_free].reshape(n_int - 1, 6)
+        zn = zf + step[:n_free].reshape(n_int - 1, 6)
         wn = w + step[n_free:].reshape(n_int, 2)
-        rn, _ = assemble(xn, wn, False)
+        rn, _ = evaluate(zn, wn, False)
         cn = float(rn @ rn)
         if cn < cost:
-            xf, w, cost = xn, wn, cn
+            zf, w, cost = zn, wn, cn
             mu = max(mu / 3.0, 1e-10)
-            res, jac = assemble(xf, w, True)
+            res, jac = evaluate(zf, w, True)
             if np.abs(res[:6 * n_int]).max() < 1e-9:
                 break
         else:
             mu *= 5.0
             if mu > 1e8:
                 break
+    xf = physical(zf)
     knots = np.vstack([x_start, xf, x_goal])
     return knots, bounds * np.tanh(w), float(np.abs(res[:6 * n_int]).max())
 
@@ -312,21 +353,25 @@ _CANDIDATES: tuple[tuple[float, float], ...] = tuple(
 
 _KNOT_DT = 0.05
 _TOLERANCE = 1e-3
+#: fractions of margin x limits the planner tries in turn (see _Setup._compute)
+_BOUND_SCALES = (1.0, 0.8, 0.64)
 
 
 def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_track: Array,
                   p_final: Array, knot_dt: float = _KNOT_DT,
                   candidates: Sequence[tuple[float, float]] = _CANDIDATES,
                   tolerance: float = _TOLERANCE,
-                  progress: Callable[[int], object] | None = None) -> SwingUpPlan:
+                  progress: Callable[[int], object] | None = None,
+                  accept: Callable[[SwingUpPlan], bool] | None = None) -> SwingUpPlan:
     """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
 
     Each candidate (k, T) takes the first T s of the ``pumping_guess`` trajectory with gain k,
     bends its end onto the nearest upright (a cubic blend) and collocates it: first coarse
     (RK4 at knot_dt / 2, with regularizers), then with tiny regularizers, then refined with
     RK4 at knot_dt / 10 so that resampling at ``dt`` reproduces the knots. The first
-    candidate whose largest defect is below ``tolerance`` is kept (the tracking feedback
-    absorbs defects of that size); ControllerError if none is.
+    candidate whose largest defect is below ``tolerance`` (the tracking feedback absorbs
+    defects of that size) and that ``accept`` takes (the controller passes its closed-loop
+    check ``_Setup.flies``) is kept; ControllerError if none is.
 
     The defaults are for Lai 2011 Table 1 with 0.85 x (30, 40) N m; for another arm or other
     bounds every time (T, knot_dt, guess step, push) is scaled by the ratio of pendulum
@@ -345,6 +390,7 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
     trajs = pumping_guess(model, bounds, gains, horizon + knot_dt, guess_dt,
                           kp3=100.0 / s ** 2, kd3=20.0 / s, push_time=0.3 * s)
     best: tuple[Array, Array, float, float] | None = None
+    untracked = 0
     for gain, duration in scaled:
         g = gains.index(gain)
         n_int = round(duration / knot_dt)
@@ -365,13 +411,20 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
         if progress is not None:
             progress(1)
         if defect < tolerance:
-            break
+            plan = _finish(model, knots, u, defect, knot_dt, dt, bounds, q_track, r_track,
+                           p_final)
+            if accept is None or accept(plan):
+                return plan
+            untracked += 1
     assert best is not None
-    knots, u, defect, duration = best
-    if defect > tolerance:
-        raise ControllerError(f"torque_limited: no swing-up plan within torque bounds "
-                              f"{bounds.tolist()} N m (best defect {defect:.2e}); raise the "
-                              "torque limits or 'margin'")
+    raise ControllerError(f"torque_limited: no swing-up plan within torque bounds "
+                          f"{bounds.tolist()} N m (best defect {best[2]:.2e}, {untracked} "
+                          f"converged but not tracked); raise the torque limits or 'margin'")
+
+
+def _finish(model: ArmModel, knots: Array, u: Array, defect: float, knot_dt: float, dt: float,
+            bounds: Array, q_track: Array, r_track: Array, p_final: Array) -> SwingUpPlan:
+    """The collocated plan resampled at dt with its TVLQR gains."""
     sub = round(knot_dt / dt)
     x_ref = resample(model, knots, u, dt, sub)
     u_ref = np.repeat(u, sub, axis=0)
@@ -488,6 +541,10 @@ class _Setup:
                       file=sys.stderr)
         else:
             stored, self.plan_file = found
+        self._adopt(stored)
+
+    def _adopt(self, stored: plans.StoredPlan) -> None:
+        """Take the gains, plan and level of ``stored``."""
         self.stored = stored
         self.k_bal, self.p_bal, self.k_hang = stored.k_bal, stored.p_bal, stored.k_hang
         self.plan = SwingUpPlan(dt=stored.dt, x=stored.x, u=stored.u, gains=stored.gains,
@@ -496,6 +553,29 @@ class _Setup:
         self.roa = stored.roa
         self.hanging = np.concatenate([_HANGING, np.zeros(3)])
         self._tables: _Tables | None = None
+
+    def flies(self, model: ArmModel, stored: plans.StoredPlan) -> bool:
+        """The planner's acceptance test (issue 11: a plan that converged but is not tracked
+        is not returned): the complete controller with ``stored``, on the nominal plant
+        saturating at the limits, from the exact hanging rest for the plan's duration + 5 s,
+        ends in ``balance`` with every wrapped coordinate below 1e-2."""
+        import copy
+
+        from .episode import EpisodeConfig, PlantOptions, simulate
+
+        trial = copy.copy(self)
+        trial._adopt(stored)
+        ctrl = object.__new__(TorqueLimitedController)
+        Controller.__init__(ctrl, model, None, self.limits.tolist())
+        ctrl._attach(trial)
+        limits = self.limits
+        plant = PlantOptions(torque_limits=tuple(limits.tolist())
+                             if np.all(np.isfinite(limits)) else None)
+        result = simulate(model, ctrl, trial.hanging.tolist(),
+                          EpisodeConfig(duration=stored.plan_duration + 5.0), plant)
+        final = np.concatenate([wrap_angle(result.q[-1]), result.dq[-1]])
+        return bool(result.diverged_at is None and ctrl._mode == _BALANCE
+                    and np.max(np.abs(final)) < 1e-2)
 
     @staticmethod
     def _settings(params: Mapping[str, Any]) -> dict[str, Any]:
@@ -508,7 +588,10 @@ class _Setup:
                                       ("r_balance", 2), ("q_hanging", 6), ("r_hanging", 2))},
                 "roa_level": None if level is None else
                 _positive({"roa_level": level}, "roa_level"),
+                **{name: _positive(params, name) for name in
+                   ("abort_angle", "exit_factor", "start_angle_tol", "start_rate_tol")},
                 "knot_dt": _KNOT_DT, "tolerance": _TOLERANCE,
+                "bound_scales": list(_BOUND_SCALES),
                 "candidates": [v for pair in _CANDIDATES for v in pair]}
 
     def _compute(self, model: ArmModel, settings: Mapping[str, Any],
@@ -532,11 +615,6 @@ class _Setup:
         label = f"torque_limited: planning {model.params.name} at {planning.tolist()} N m"
         with tqdm(total=len(_CANDIDATES) + 1, desc=label, unit="step",
                   file=sys.stderr) as bar:
-            plan = plan_swing_up(model, settings["margin"] * planning, dt,
-                                 np.diag(settings["q_track"]),
-                                 np.diag(settings["r_track"]) @ r_scale, p_bal,
-                                 progress=bar.update)
-            bar.n = bar.total - 1
             bar.set_postfix_str("region of attraction")
             level = settings["roa_level"]
             if level is None:
@@ -548,15 +626,43 @@ class _Setup:
                     raise ControllerError("roa_level: no verified level set of the saturated "
                                           "balance LQR; set roa_level explicitly")
             bar.update(1)
+            # Monotonic in the limits: if no candidate within margin x limits is flown, plan
+            # within smaller bounds (a plan that respects smaller bounds respects these
+            # limits too, with more room for the feedback).
+            failures: list[str] = []
+            plan = None
+            for scale in _BOUND_SCALES:
+                bar.set_postfix_str(f"collocation within {scale:g} x margin x limits")
+                try:
+                    plan = plan_swing_up(
+                        model, scale * settings["margin"] * planning, dt,
+                        np.diag(settings["q_track"]), np.diag(settings["r_track"]) @ r_scale,
+                        p_bal, progress=bar.update,
+                        accept=lambda p: self.flies(model, self._store(
+                            p, k_bal, p_bal, k_h, level, {})))
+                    break
+                except ControllerError as exc:
+                    failures.append(f"{scale:g}: {exc}")
+                    bar.reset(total=len(_CANDIDATES) + 1)
+            bar.n = bar.total
+            bar.refresh()
+        if plan is None:
+            raise ControllerError("torque_limited: no swing-up plan that the controller flies "
+                                  f"for {model.params.name!r} at limits {limits.tolist()} N m, "
+                                  f"bound scales tried: {'; '.join(failures)}")
         meta = {"model": model.params.name, "limits": plans._floats(limits),
                 "bounds": plan.bounds.tolist(), "duration": plan.duration,
                 "defect": plan.defect, "roa_level": float(level),
                 **plans.plan_metrics(plan.x, plan.dt)}
-        return plans.StoredPlan(key=self.key, knots=plan.knots, knot_u=plan.knot_u, dt=dt,
-                                x=plan.x, u=plan.u, gains=plan.gains, goal=plan.goal,
-                                bounds=plan.bounds, defect=plan.defect, k_bal=k_bal,
-                                p_bal=p_bal, k_hang=np.asarray(k_h), roa=float(level),
-                                meta=meta)
+        return self._store(plan, k_bal, p_bal, k_h, level, meta)
+
+    def _store(self, plan: SwingUpPlan, k_bal: Array, p_bal: Array, k_hang: Any,
+               level: float, meta: dict[str, Any]) -> plans.StoredPlan:
+        return plans.StoredPlan(key=self.key, knots=plan.knots, knot_u=plan.knot_u,
+                                dt=plan.dt, x=plan.x, u=plan.u, gains=plan.gains,
+                                goal=plan.goal, bounds=plan.bounds, defect=plan.defect,
+                                k_bal=k_bal, p_bal=p_bal, k_hang=np.asarray(k_hang),
+                                roa=float(level), meta=meta)
 
     def tables(self) -> _Tables:
         """The per-step controller's float tables (built once, on first use)."""
@@ -713,9 +819,12 @@ class TorqueLimitedController(Controller):
     def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,
                  torque_limits: Sequence[float] | None = None) -> None:
         super().__init__(model, params, torque_limits)
-        self.setup = _setup_for(model, self.params, np.asarray(self.limits, dtype=float))
-        self._tab = self.setup.tables()
-        self._terms = fast3.make_lai_terms(fast3.Coefficients3.from_model(model))
+        self._attach(_setup_for(model, self.params, np.asarray(self.limits, dtype=float)))
+
+    def _attach(self, setup: _Setup) -> None:
+        self.setup = setup
+        self._tab = setup.tables()
+        self._terms = fast3.make_lai_terms(fast3.Coefficients3.from_model(self.model))
         self.reset()
 
     def reset(self) -> None:

@@ -38,7 +38,7 @@ from arm_model import ArmModel
 from .base import Array
 
 #: Bump when the planner's algorithm changes what it returns (invalidates every stored plan).
-PLANNER_VERSION = 2
+PLANNER_VERSION = 3
 SHIPPED_DIR = Path(__file__).resolve().parent / "plans"
 #: the reference must match the re-integrated knots to this (rad, rad/s)
 REPLAY_TOLERANCE = 1e-9
@@ -93,6 +93,11 @@ class StoredPlan:
     k_hang: Array       # (2, 6)
     roa: float
     meta: dict[str, Any]
+
+
+    @property
+    def plan_duration(self) -> float:
+        return self.x.shape[0] * self.dt
 
 
 _ARRAYS = ("knots", "knot_u", "x", "u", "gains", "goal", "bounds", "k_bal", "p_bal", "k_hang")

@@ -143,3 +143,32 @@ def test_plan_cli_lists_and_rejects_bad_limits(capsys: pytest.CaptureFixture[str
     model = ArmModel.from_preset("lai2011_table1")
     assert plan_cli.parse_limits(None, model) == LIMITS
     assert plan_cli.parse_limits(None, ArmModel.from_preset("lai2011_table2")) is None
+
+
+def test_planner_acceptance_flies_the_shipped_plan_but_not_under_tiny_limits(
+        model: ArmModel) -> None:
+    """The planner accepts a converged plan only if the whole controller flies it from the
+    hanging rest into balance: the shipped Table 1 plan passes at 30 / 40 N m, not when the
+    same plan must be flown within 3 / 4 N m."""
+    import copy
+
+    setup = make_controller("torque_limited", model, None, LIMITS).setup
+    assert setup.flies(model, setup.stored)
+    weak = copy.copy(setup)
+    weak.limits = np.array([3.0, 4.0])
+    assert not weak.flies(model, setup.stored)
+
+
+def test_collocation_joint_velocity_bound_holds_at_every_knot(model: ArmModel) -> None:
+    """max_rate: knot velocities are max_rate tanh(z), so |dq_i| <= max_rate by construction
+    (a short move from the hanging rest to a displaced rest, with a tight bound)."""
+    start = np.array([math.pi, 0.0, 0.0, 0.0, 0.0, 0.0])
+    goal = np.array([math.pi + 0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
+    n = 20
+    guess = start + np.linspace(0.0, 1.0, n + 1)[:, None] * (goal - start)
+    knots, u, defect = tl.collocate(model, start, goal, guess, np.zeros((n, 2)), 1.0,
+                                    np.array([25.5, 34.0]), substeps=2, max_rate=0.8,
+                                    weight_turn=1e-4, iterations=60)
+    assert defect < 1e-3                    # the planner's acceptance tolerance
+    assert np.abs(knots[:, 3:]).max() <= 0.8
+    assert np.abs(u).max(axis=0).tolist() <= [25.5, 34.0]
