@@ -15,7 +15,8 @@
    of the whole launch, separate processes and composed (target <= 20 s).
 4. Baseline: the headless episode (arm_controller.episode.simulate, same law, plant, limits,
    one process, no DDS) over the same sim time.
-``--profile`` adds a cProfile of the composed lockstep graph: where one round trip's time goes.
+``--profile`` adds what one lockstep step costs in Python without DDS (plant, codecs, law,
+recorder) and a cProfile of the composed lockstep graph: where one round trip's time goes.
 
 Targets (issue 10, item 6): < 1 % missed periods at the peer; lockstep >= 2x real time, goal 3x.
 Ratios are printed, never asserted: this machine's load decides them (2 cores, shared).
@@ -144,6 +145,60 @@ def headless(sim_s: float) -> dict[str, float]:
     return {"steps": result.steps, "wall_s": wall, "steps_per_s": result.steps / wall}
 
 
+def parts(repeat: int = 3000) -> dict[str, float]:
+    """Microseconds per call of what one lockstep step does in Python, without any DDS."""
+    import numpy as np
+    from arm_bringup.recorder_core import CLOCK, COMMANDS, JOINT_STATES, Orderer
+    from arm_controller.base import make_controller
+    from arm_model import ArmModel
+    from arm_sim.plant import Plant, SimConfig
+    from arm_tools.bag import BagWriter
+    from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, JointStateEncoder
+
+    model = ArmModel.from_source("lai2011_table1")
+    plant = Plant(model, SimConfig(torque_limits=(30.0, 40.0)))
+    names = ["joint1", "joint2", "joint3"]
+    enc, dec, codec = JointStateEncoder(names), JointStateDecoder(names), Float64ArrayCodec()
+    ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
+
+    def timed(fn: Any) -> float:
+        start = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        return (time.perf_counter() - start) / repeat * 1e6
+
+    out: dict[str, float] = {}
+    out["sim: plant.step (RK4, watchdog, saturation)"] = timed(plant.step)
+    state = enc.encode(plant.t_ns, *plant.measurement(), plant.applied)
+    out["sim: encode JointState"] = timed(
+        lambda: enc.encode(plant.t_ns, *plant.measurement(), plant.applied))
+    t, q, dq = dec.decode(state) or (0.0, [], [])
+    out["swingup: decode JointState"] = timed(lambda: dec.decode(state))
+    out["swingup: lai2011 compute"] = timed(lambda: ctrl.compute(t, np.array(q), np.array(dq)))
+    command = codec.encode([1.0, 2.0])
+    out["swingup: encode command"] = timed(lambda: codec.encode([1.0, 2.0]))
+    out["sim: decode command"] = timed(lambda: codec.decode(command))
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = BagWriter(f"{tmp}/bag", storage="mcap", flush_period_s=math.inf)
+        for topic in (CLOCK, JOINT_STATES, COMMANDS):
+            bag.add_topic(topic, {CLOCK: "rosgraph_msgs/msg/Clock",
+                                  JOINT_STATES: "sensor_msgs/msg/JointState",
+                                  COMMANDS: "std_msgs/msg/Float64MultiArray"}[topic])
+        orderer = Orderer()
+        k = [0]
+
+        def record_step() -> None:      # a state and its command, written in order
+            k[0] += 1
+            orderer.add(JOINT_STATES, enc.encode(k[0] * 1_000_000, q, dq, [0.0] * 3))
+            orderer.add(COMMANDS, command)
+            for item in orderer.release(until_ns=orderer.safe_ns() - 1):
+                bag.write(item.topic, item.stamp, item.data)
+
+        out["recorder: order + write a state and a command"] = timed(record_step)
+        bag.close()
+    return out
+
+
 def profile(sim_s: float) -> str:
     """cProfile of the composed lockstep graph (lai2011) run in this process."""
     import yaml
@@ -214,6 +269,10 @@ def main() -> int:
                   f"{bool(demo['balanced'])} at t = {demo['time_to_balance']:.3f} s, sim "
                   f"{demo['steps_per_s'] / 1000:.2f}x real time", flush=True)
     if args.profile:
+        cost = parts()
+        print("one lockstep step in Python, no DDS (us): " + "; ".join(
+            f"{k} {v:.1f}" for k, v in cost.items()) + f"; sum {sum(cost.values()):.0f}",
+            flush=True)
         print(profile(min(args.lockstep_sim_s, 5.0)), flush=True)
     return 0
 

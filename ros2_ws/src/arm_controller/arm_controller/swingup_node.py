@@ -91,7 +91,9 @@ class SwingupNode(Node):
         self._status_slot = -1
         self._transitions = 0
         self._last_warning = -math.inf
-        deep = QoSProfile(depth=1000)  # the recorder must not lose samples when it lags
+        # Deep enough that a sample re-sent after the next heartbeat (~3 s) is still held: the
+        # recorder must not lose commands when it lags.
+        deep = QoSProfile(depth=10000)
         self.command_pub = self.create_publisher(Float64MultiArray,
                                                  "/effort_controller/commands", deep)
         self.status_pub = self.create_publisher(ControllerStatus, "/arm_controller/status", deep)

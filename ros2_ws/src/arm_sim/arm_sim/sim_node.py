@@ -49,6 +49,7 @@ from arm_sim.plant import (
 )
 
 COMMANDS = "/effort_controller/commands"
+HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
 
 # name: (default, description). Numbers are dynamically typed so `rate_hz:=1000` (an int)
 # is accepted as well as 1000.0.
@@ -120,8 +121,10 @@ class SimNode(Node):
         self._matched_at = math.inf
         self._last_reject_warning = -math.inf
 
-        # Reliable with a deep writer history: the recorder must not lose samples when it lags.
-        deep = QoSProfile(depth=1000)
+        # Reliable with a deep writer history: a sample Fast DDS dropped on the way to a lagging
+        # reader is re-sent only after the next heartbeat (up to ~3 s), so the history must
+        # still hold it then (a hole of 40 states in a bag was seen with depth 1000).
+        deep = QoSProfile(depth=HISTORY_DEPTH)
         self.joint_pub = self.create_publisher(JointState, "/joint_states", deep)
         self.clock_pub = (self.create_publisher(Clock, "/clock", deep)
                           if self.sim_stamps else None)

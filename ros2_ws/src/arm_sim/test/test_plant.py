@@ -155,8 +155,14 @@ def test_lockstep_gate() -> None:
 
 
 def test_wire_bytes_equal_rclpys_serializer() -> None:
-    from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, JointStateEncoder
-    from rclpy.serialization import serialize_message
+    from arm_tools.wire import (
+        Float64ArrayCodec,
+        JointStateDecoder,
+        JointStateEncoder,
+        serialize_canonical,
+        zero_padding,
+    )
+    from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
@@ -166,7 +172,13 @@ def test_wire_bytes_equal_rclpys_serializer() -> None:
     msg = JointState(name=names, position=[1.0, 2.0, 3.0], velocity=[4.0, 5.0, 6.0],
                      effort=[7.0, 0.0, 9.0])
     msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 7
-    assert encoded == serialize_message(msg)
+    # rclpy's bytes with their padding zeroed (the RMW leaves stale memory there) ...
+    assert encoded == serialize_canonical(msg)
+    raw = serialize_message(msg)
+    assert len(raw) == len(encoded) and deserialize_message(raw, JointState) == msg
+    # ... and zeroing touches the padding only: the message reads back the same.
+    assert deserialize_message(zero_padding(raw, JointState), JointState) == msg
+    assert deserialize_message(encoded, JointState) == msg
     decoder = JointStateDecoder(names)
     assert decoder.decode(encoded) == (3.000000007, [1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
     msg.header.frame_id = "base"          # another layout: the caller deserializes instead
@@ -174,7 +186,8 @@ def test_wire_bytes_equal_rclpys_serializer() -> None:
     codec = Float64ArrayCodec()
     for data in ([], [1.5], [1.5, -2.5], [1.0, 2.0, 3.0]):
         raw = serialize_message(Float64MultiArray(data=data))
-        assert codec.encode(data) == raw and codec.decode(raw) == data
+        assert codec.encode(data) == zero_padding(raw, Float64MultiArray)
+        assert codec.decode(raw) == data
     with_layout = Float64MultiArray(data=[1.0, 2.0])
     with_layout.layout.dim = [MultiArrayDimension(label="joints", size=2, stride=2)]
     with_layout.layout.data_offset = 1
