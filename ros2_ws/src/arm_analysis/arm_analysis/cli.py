@@ -10,7 +10,6 @@ null. Values may start with a minus (``--q -0.5,0.3,0.2``, ``--q=-0.5,0.3,0.2``)
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,27 +19,6 @@ import numpy as np
 from .errors import QueryError
 from .report import ControllabilityReport, answer_query, dumps
 from .stlc import DEFAULT_DEPTH
-
-#: A word that starts with a minus followed by a digit, ".digit", "inf" or "nan" is a value
-#: (a number or the first of comma-separated numbers), never an option of these verbs.
-NEGATIVE_VALUE = re.compile(r"^-(?:\.?\d|inf|nan)", re.IGNORECASE)
-
-
-def accept_negative_values(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Make ``parser`` read ``-0.5,0.3`` (and ``-1e-3``) as a value, not as an option.
-
-    argparse classifies every word as option or value before any option sees it; in Python
-    3.11 / 3.12 its negative-number pattern accepts only a single plain number, so
-    ``--q -0.5,0.3`` fails with "expected at least one argument". Widening the pattern per
-    parser (Python 3.13's own rule: a minus followed by a digit) fixes every option at once.
-    The same helper serves arm_controller's ``episode`` / ``sweep`` verbs
-    (``arm_controller.cli.accept_negative_values``; the packages do not depend on each other).
-    """
-    if any(NEGATIVE_VALUE.match(option) for option in parser._option_string_actions):
-        raise ValueError("accept_negative_values: the parser has an option spelled like a "
-                         "negative number")
-    parser._negative_number_matcher = NEGATIVE_VALUE
-    return parser
 
 
 def _numbers(text: str) -> list[float]:
@@ -67,7 +45,6 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="relative singular-value threshold of rank decisions")
     parser.add_argument("--json", action="store_true",
                         help="print the Controllability.srv response fields as JSON")
-    accept_negative_values(parser)
 
 
 def _query(args: argparse.Namespace, tests: list[str], **extra: Any) -> ControllabilityReport:
@@ -204,8 +181,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry (``python -m arm_analysis.cli``), same parser as ``armctl analyze``."""
+    from arm_tools.cli_args import accept_negative_values_everywhere
+
     top = argparse.ArgumentParser(prog="arm_analysis")
     register(top.add_subparsers(dest="verb", required=True))
+    accept_negative_values_everywhere(top)
     args = top.parse_args(["analyze", *(sys.argv[1:] if argv is None else argv)])
     try:
         return int(args.func(args))

@@ -13,7 +13,8 @@ import json
 from pathlib import Path
 
 import pytest
-from arm_analysis.cli import accept_negative_values, main, register
+from arm_analysis.cli import main
+from arm_tools.cli import build_parser
 
 Q = "-0.5,0.3,0.2"
 Q_VALUES = [-0.5, 0.3, 0.2]
@@ -21,9 +22,7 @@ VERBS = ("controllability", "stlc", "vibration", "map")
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
-    top = argparse.ArgumentParser(prog="armctl")
-    register(top.add_subparsers(dest="verb", required=True))
-    return top.parse_args(["analyze", *argv])
+    return build_parser(["analyze"]).parse_args(["analyze", *argv])
 
 
 @pytest.mark.parametrize("verb", VERBS)
@@ -58,10 +57,3 @@ def test_bad_q_word_is_a_value_error_naming_q(capsys: pytest.CaptureFixture[str]
 def test_map_step_and_rtol_accept_negative_values(tmp_path: Path) -> None:
     args = parse(["map", "--step", "-1e1", "--rtol=-1e-3", "--out", str(tmp_path)])
     assert args.step == -10.0 and args.rtol == -1e-3
-
-
-def test_helper_refuses_a_parser_with_a_numeric_option() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("-2", dest="two", action="store_true")
-    with pytest.raises(ValueError, match="negative number"):
-        accept_negative_values(p)

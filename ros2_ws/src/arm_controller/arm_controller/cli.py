@@ -5,7 +5,7 @@ subclasses naming the option, which ``armctl`` reports with exit code 2.
 
 Values may start with a minus: ``--x0 -0.84,0.73,0.12,0,0,0``, ``--x0=-0.84,...`` and
 ``--dt -1e-3`` (rejected by validation, with the option named) are values, not options
-(:func:`accept_negative_values`, applied to every verb's parser).
+(``arm_tools.cli_args``, applied by ``armctl`` to every verb's parser).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 from pathlib import Path
 from typing import Any
 
@@ -24,29 +23,6 @@ from .base import ControllerError, controller_names, make_controller
 from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
 
 SubParsers = argparse._SubParsersAction
-
-#: An argument word that starts with a minus followed by a digit, ".digit", "inf" or "nan" is a
-#: value (a number or the first of comma-separated numbers), never an option: no option of
-#: these verbs is spelled like that.
-NEGATIVE_VALUE = re.compile(r"^-(?:\.?\d|inf|nan)", re.IGNORECASE)
-
-
-def accept_negative_values(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Make ``parser`` read ``-0.84,0.73,...`` (and ``-1e-3``, ``-inf``) as option values.
-
-    argparse decides whether a word is an option or a value before any option sees it, with
-    its negative-number pattern, which in Python 3.11 / 3.12 accepts only a single plain
-    number (``-0.84`` but not ``-0.84,0.73`` or ``-1e-3``): ``--x0 -0.84,0.73`` then fails
-    with "expected one argument". Widening that pattern per parser (the rule Python 3.13
-    itself adopted: a minus followed by a digit) fixes every option of the parser at once,
-    in both spellings ``--x0 -0.84,...`` and ``--x0=-0.84,...``.
-    """
-    if any(NEGATIVE_VALUE.match(option) for option in parser._option_string_actions):
-        raise ValueError("accept_negative_values: the parser has an option spelled like a "
-                         "negative number")
-    parser._negative_number_matcher = NEGATIVE_VALUE
-    return parser
-
 
 def _floats(text: str, option: str) -> tuple[float, ...]:
     try:
@@ -150,7 +126,6 @@ def register_episode(sub: SubParsers) -> None:
                         help="status publication rate, Hz (also on every transition)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     parser.set_defaults(func=_episode)
-    accept_negative_values(parser)
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -177,4 +152,3 @@ def register_sweep(sub: SubParsers) -> None:
                         help="trajectories simulated at once (default 4096)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=_sweep)
-    accept_negative_values(parser)

@@ -2,9 +2,8 @@
 
 Issue 12 item 5: ``--x0 -0.84,0.73,...`` used to fail in argparse with "expected one
 argument" (the word was read as an option). Each vector option is checked in both spellings
-(``--opt -v,...`` and ``--opt=-v,...``) through the verbs' own parsers (the registration armctl
-uses), and end to end: the values reach the episode (summary.json) or the validation, which
-names the option.
+(``--opt -v,...`` and ``--opt=-v,...``) through armctl's own parser, and end to end: the
+values reach the episode (summary.json) or the validation, which names the option.
 """
 
 from __future__ import annotations
@@ -14,19 +13,15 @@ import json
 from pathlib import Path
 
 import pytest
-from arm_controller.cli import accept_negative_values, register_episode, register_sweep
 from arm_controller.episode import EpisodeError
+from arm_tools.cli import build_parser
 
 X0 = "-0.84,0.73,0.12,0,0,0"
 X0_VALUES = [-0.84, 0.73, 0.12, 0.0, 0.0, 0.0]
 
 
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="armctl")
-    sub = top.add_subparsers(dest="verb", required=True)
-    register_episode(sub)
-    register_sweep(sub)
-    return top
+    return build_parser()           # armctl's own parser, every verb registered
 
 
 def spellings(option: str, value: str) -> list[list[str]]:
@@ -88,10 +83,3 @@ def test_options_are_still_options() -> None:
     """A word that is not a number keeps its meaning: a missing value is still an error."""
     with pytest.raises(SystemExit):
         parser().parse_args(["episode", "--x0", "--no-plots", "--out", "o"])
-
-
-def test_helper_refuses_a_parser_with_a_numeric_option() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("-1", dest="one", action="store_true")
-    with pytest.raises(ValueError, match="negative number"):
-        accept_negative_values(p)

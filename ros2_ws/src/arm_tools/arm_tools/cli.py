@@ -50,6 +50,7 @@ from collections.abc import Callable, Sequence  # noqa: E402
 from importlib.metadata import entry_points  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from arm_tools.cli_args import accept_negative_values_everywhere  # noqa: E402
 from arm_tools.errors import GraphLookupError  # noqa: E402
 
 VERBS_GROUP = "armctl.verbs"
@@ -108,7 +109,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         register(sub)
     if wanted is None or wanted == "reproduce" or len(verbs) != 1:
         _add_reproduce(sub)
-    return parser
+    return accept_negative_values_everywhere(parser)
 
 
 _signalled: list[int] = []  # signals that arrived outside a verb's spin loop
