@@ -162,6 +162,7 @@ def parts(repeat: int = 3000) -> dict[str, float]:
     ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
 
     def timed(fn: Any) -> float:
+        fn()                  # first call: numba kernels load from their cache (~0.3 s)
         start = time.perf_counter()
         for _ in range(repeat):
             fn()
