@@ -187,7 +187,9 @@ def test_wire_bytes_equal_rclpys_serializer() -> None:
     for data in ([], [1.5], [1.5, -2.5], [1.0, 2.0, 3.0]):
         raw = serialize_message(Float64MultiArray(data=data))
         assert codec.encode(data) == zero_padding(raw, Float64MultiArray)
-        assert codec.decode(raw) == data
+        assert codec.decode(raw) == data and codec.decode(codec.encode(data)) == data
+        assert deserialize_message(codec.encode(data), Float64MultiArray).data.tolist() == data
+    assert len(codec.encode([])) == 16        # the exact CDR size (the estimate says 20)
     with_layout = Float64MultiArray(data=[1.0, 2.0])
     with_layout.layout.dim = [MultiArrayDimension(label="joints", size=2, stride=2)]
     with_layout.layout.data_offset = 1

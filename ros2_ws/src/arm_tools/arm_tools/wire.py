@@ -109,15 +109,19 @@ class _Walker:
 
 
 def zero_padding(data: bytes, msg_type: type) -> bytes:
-    """``data`` (a serialized ``msg_type``) with every alignment padding byte set to 0."""
+    """``data`` (a serialized ``msg_type``) with every alignment padding byte set to 0 and
+    nothing after the message but the padding to a multiple of 4."""
     if data[:2] not in (b"\0\x01", b"\0\x03"):   # CDR / PL_CDR little endian
         raise ValueError(f"zero_padding: not little-endian CDR (header {data[:4].hex()})")
     buf = bytearray(data)
     walker = _Walker(buf)
     for field_type in _message_fields(_type_name(msg_type)):
         walker.value(field_type)
-    buf[walker.pos:] = bytes(len(buf) - walker.pos)   # trailing alignment to 4
-    return bytes(buf)
+    # The wheels' serializer returns its size estimate, which can run past the message (an
+    # empty Float64MultiArray: 20 bytes for 16); cut at the end, padded to 4 like CDR's tail.
+    end = min(len(buf), 4 + (walker.pos - 4 + 3) // 4 * 4)
+    buf[walker.pos:end] = bytes(end - walker.pos)
+    return bytes(buf[:end])
 
 
 def serialize_canonical(msg: Any) -> bytes:
