@@ -163,6 +163,10 @@ class Plant:
         self.initial = (tuple(float(v) for v in self.config.initial_state)
                         if self.config.initial_state else PAPER_X0)
         self._chain = Chain3(self.model) if n == 3 else None
+        if self._chain is not None:
+            # The compiled kernel loads on its first call (~0.3 s): here, not in the first
+            # real-time period, where it would skip ~250 of them.
+            self._chain.rk4_step(self.initial, (0.0, 0.0, 0.0), self.dt)  # type: ignore[arg-type]
         self.energy0 = float(self.model.upright_energy)
         self._rng = np.random.default_rng(self.config.seed)
         self._noisy = self.config.noise_position > 0 or self.config.noise_velocity > 0
