@@ -352,6 +352,7 @@ _CANDIDATES: tuple[tuple[float, float], ...] = tuple(
 
 
 _KNOT_DT = 0.05
+_KNOT_DT_BOUNDED = 0.02     # s, knot step when the joint rates are bounded (max_rate)
 _TOLERANCE = 1e-3
 #: fractions of margin x limits the planner tries in turn (see _Setup._compute)
 _BOUND_SCALES = (1.0, 0.8, 0.64)
@@ -362,7 +363,8 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
                   candidates: Sequence[tuple[float, float]] = _CANDIDATES,
                   tolerance: float = _TOLERANCE,
                   progress: Callable[[int], object] | None = None,
-                  accept: Callable[[SwingUpPlan], bool] | None = None) -> SwingUpPlan:
+                  accept: Callable[[SwingUpPlan], bool] | None = None,
+                  max_rate: float = math.inf) -> SwingUpPlan:
     """Plan the swing-up from the hanging rest within |u| <= bounds, with its TVLQR gains.
 
     Each candidate (k, T) takes the first T s of the ``pumping_guess`` trajectory with gain k,
@@ -372,6 +374,13 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
     candidate whose largest defect is below ``tolerance`` (the tracking feedback absorbs
     defects of that size) and that ``accept`` takes (the controller passes its closed-loop
     check ``_Setup.flies``) is kept; ControllerError if none is.
+
+    With a finite ``max_rate`` (rad/s) the plan keeps every joint rate |dq_i| <= max_rate:
+    knots every ``_KNOT_DT_BOUNDED`` s whose velocities are bounded by 0.9 max_rate (the
+    rest is left for the motion between knots), the goal upright within half a turn of the
+    start for every link (each link turns at most once), the rotation cost weight_turn =
+    1e-4, RK4 at knot_dt / 4; a candidate whose 1 ms reference exceeds max_rate anywhere is
+    rejected.
 
     The defaults are for Lai 2011 Table 1 with 0.85 x (30, 40) N m; for another arm or other
     bounds every time (T, knot_dt, guess step, push) is scaled by the ratio of pendulum
@@ -383,6 +392,9 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
     k_scale = (_BOUND_TABLE1 / (_E0_TABLE1 * _OMEGA_TABLE1)) / (
         bounds[0] / (model.upright_energy * omega))
     guess_dt = 2e-3 * s
+    bounded = math.isfinite(max_rate)
+    if bounded:
+        knot_dt = min(knot_dt, _KNOT_DT_BOUNDED)
     knot_dt = knot_dt * s
     scaled = [(k * k_scale, round(t * s / knot_dt) * knot_dt) for k, t in candidates]
     gains = sorted({k for k, _ in scaled})
@@ -390,22 +402,42 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
     trajs = pumping_guess(model, bounds, gains, horizon + knot_dt, guess_dt,
                           kp3=100.0 / s ** 2, kd3=20.0 / s, push_time=0.3 * s)
     best: tuple[Array, Array, float, float] | None = None
-    untracked = 0
+    untracked = too_fast = 0
     for gain, duration in scaled:
         g = gains.index(gain)
         n_int = round(duration / knot_dt)
         times = np.linspace(0.0, duration, n_int + 1)
         x_guess = trajs[np.round(times / guess_dt).astype(int), g]
         goal = np.zeros(6)
-        goal[:3] = x_guess[-1, :3] - wrap_angle(x_guess[-1, :3])
+        if bounded:
+            # The upright nearest to the guess's end in absolute angles phi = cumsum(q),
+            # but within half a turn of the start for every link.
+            phi_end = np.cumsum(x_guess[-1, :3])
+            phi_start = np.cumsum(x_guess[0, :3])
+            phi_goal = np.clip(phi_end - wrap_angle(phi_end), phi_start - math.pi,
+                               phi_start + math.pi)
+            goal[:3] = np.diff(np.concatenate([[0.0], phi_goal]))
+        else:
+            goal[:3] = x_guess[-1, :3] - wrap_angle(x_guess[-1, :3])
         x_guess = x_guess + (times / duration)[:, None] ** 3 * (goal - x_guess[-1])
-        knots, u, defect = collocate(model, x_guess[0], goal, x_guess, np.zeros((n_int, 2)),
-                                     duration, bounds, substeps=2, iterations=60)
-        knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
-                                     substeps=2, weight_u=1e-7, weight_du=1e-6, iterations=40)
-        knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
-                                     substeps=10, weight_u=1e-7, weight_du=1e-6,
-                                     iterations=40)
+        if bounded:
+            rate = dict(max_rate=0.9 * max_rate, weight_turn=1e-4)
+            knots, u, defect = collocate(model, x_guess[0], goal, x_guess,
+                                         np.zeros((n_int, 2)), duration, bounds, substeps=4,
+                                         iterations=80, **rate)
+            knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
+                                         substeps=4, weight_u=1e-7, weight_du=1e-6,
+                                         iterations=60, **rate)
+        else:
+            knots, u, defect = collocate(model, x_guess[0], goal, x_guess,
+                                         np.zeros((n_int, 2)), duration, bounds, substeps=2,
+                                         iterations=60)
+            knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
+                                         substeps=2, weight_u=1e-7, weight_du=1e-6,
+                                         iterations=40)
+            knots, u, defect = collocate(model, x_guess[0], goal, knots, u, duration, bounds,
+                                         substeps=10, weight_u=1e-7, weight_du=1e-6,
+                                         iterations=40)
         if best is None or defect < best[2]:
             best = (knots, u, defect, duration)
         if progress is not None:
@@ -413,13 +445,17 @@ def plan_swing_up(model: ArmModel, bounds: Array, dt: float, q_track: Array, r_t
         if defect < tolerance:
             plan = _finish(model, knots, u, defect, knot_dt, dt, bounds, q_track, r_track,
                            p_final)
-            if accept is None or accept(plan):
+            if bounded and np.abs(plan.x[:, 3:]).max() > max_rate:
+                too_fast += 1
+            elif accept is None or accept(plan):
                 return plan
-            untracked += 1
+            else:
+                untracked += 1
     assert best is not None
     raise ControllerError(f"torque_limited: no swing-up plan within torque bounds "
-                          f"{bounds.tolist()} N m (best defect {best[2]:.2e}, {untracked} "
-                          f"converged but not tracked); raise the torque limits or 'margin'")
+                          f"{bounds.tolist()} N m (best defect {best[2]:.2e}; {untracked} "
+                          f"converged but not tracked, {too_fast} above max_rate={max_rate} "
+                          "rad/s); raise the torque limits, 'margin' or 'max_rate'")
 
 
 def _finish(model: ArmModel, knots: Array, u: Array, defect: float, knot_dt: float, dt: float,
@@ -499,6 +535,18 @@ def _positive(params: Mapping[str, Any], key: str, upper: float = math.inf) -> f
 #: controller parameters that the stored plan and gains depend on (part of the plan key)
 _PLAN_PARAMS = ("margin", "plan_dt", "q_track", "r_track", "q_balance", "r_balance",
                 "q_hanging", "r_hanging", "roa_level")
+
+
+def _rate_bound(params: Mapping[str, Any]) -> float:
+    """``max_rate``: a joint-rate bound in rad/s, > 0 (``.inf`` for none)."""
+    try:
+        value = float(params["max_rate"])
+    except (TypeError, ValueError) as exc:
+        raise ControllerError(f"max_rate must be a number of rad/s > 0 or inf (got "
+                              f"{params['max_rate']!r})") from exc
+    if not value > 0:
+        raise ControllerError(f"max_rate must be in (0, inf] rad/s (got {value})")
+    return value
 
 
 class _Setup:
@@ -590,7 +638,9 @@ class _Setup:
                 _positive({"roa_level": level}, "roa_level"),
                 **{name: _positive(params, name) for name in
                    ("abort_angle", "exit_factor", "start_angle_tol", "start_rate_tol")},
-                "knot_dt": _KNOT_DT, "tolerance": _TOLERANCE,
+                "max_rate": _rate_bound(params),
+                "knot_dt": _KNOT_DT, "knot_dt_bounded": _KNOT_DT_BOUNDED,
+                "tolerance": _TOLERANCE,
                 "bound_scales": list(_BOUND_SCALES),
                 "candidates": [v for pair in _CANDIDATES for v in pair]}
 
@@ -639,7 +689,8 @@ class _Setup:
                         np.diag(settings["q_track"]), np.diag(settings["r_track"]) @ r_scale,
                         p_bal, progress=bar.update,
                         accept=lambda p: self.flies(model, self._store(
-                            p, k_bal, p_bal, k_h, level, {})))
+                            p, k_bal, p_bal, k_h, level, {})),
+                        max_rate=settings["max_rate"])
                     break
                 except ControllerError as exc:
                     failures.append(f"{scale:g}: {exc}")
@@ -814,6 +865,7 @@ class TorqueLimitedController(Controller):
         "start_rate_tol": 0.2,       # rad/s
         "abort_angle": 0.6,          # rad: tracking error that aborts the plan
         "plan_source": "auto",       # auto: stored plan, else plan now and cache; stored: only
+        "max_rate": 20.0,            # rad/s: the plan keeps every |dq_i| below this (inf: none)
     }
 
     def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,

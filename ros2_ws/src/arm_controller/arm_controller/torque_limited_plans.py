@@ -38,7 +38,7 @@ from arm_model import ArmModel
 from .base import Array
 
 #: Bump when the planner's algorithm changes what it returns (invalidates every stored plan).
-PLANNER_VERSION = 3
+PLANNER_VERSION = 4
 SHIPPED_DIR = Path(__file__).resolve().parent / "plans"
 #: the reference must match the re-integrated knots to this (rad, rad/s)
 REPLAY_TOLERANCE = 1e-9

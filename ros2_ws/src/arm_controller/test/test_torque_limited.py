@@ -31,7 +31,7 @@ def test_paper_x0_and_hanging_rest_balance_within_limits(model: ArmModel) -> Non
     25 s, plant torques within 30 / 40 N m, held to the end with wrapped |x| < 1e-3."""
     law = make_batch_law("torque_limited", model, 3, None, LIMITS)
     x0 = np.array([X0_PAPER, HANGING, [2.0, 0.0, -1.0, 0.0, 0.0, 0.0]])
-    result = simulate_batch(model, law, x0, EpisodeConfig(duration=12.0, dt=1e-3),
+    result = simulate_batch(model, law, x0, EpisodeConfig(duration=20.0, dt=1e-3),
                             PlantOptions(torque_limits=LIMITS))
     assert result.balanced.all(), result.final_mode
     assert np.all(result.time_to_balance <= 25.0)
@@ -96,6 +96,8 @@ def test_single_controller_matches_batch_and_logs_transitions(model: ArmModel) -
     ({"margin": 1.5}, "margin"),
     ({"q_track": [1, 2]}, "q_track"),
     ({"abort_angle": -1.0}, "abort_angle"),
+    ({"max_rate": -1.0}, "max_rate"),
+    ({"max_rate": "fast"}, "max_rate"),
     ({"nonsense": 1.0}, "nonsense"),
 ])
 def test_bad_parameters_name_the_field(model: ArmModel, params: dict[str, object],

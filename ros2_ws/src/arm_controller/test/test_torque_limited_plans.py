@@ -51,7 +51,7 @@ def test_graph_case_is_shipped_and_flies_without_planning(
     ctrl = make_controller("torque_limited", model, None, LIMITS)
     assert ctrl.setup.plan_file.parent == plans.SHIPPED_DIR
     result = simulate(model, ctrl, [math.pi, 0, math.pi / 8, 0, 0, 0],
-                      EpisodeConfig(duration=8.0), PlantOptions(torque_limits=LIMITS))
+                      EpisodeConfig(duration=12.0), PlantOptions(torque_limits=LIMITS))
     assert ctrl.status().mode == "balance"
     assert result.transitions[-1].to_mode == "balance" and result.transitions[-1].time < 25
     assert np.abs(result.commands).max(axis=0).tolist() <= [30.0, 40.0]
@@ -62,6 +62,9 @@ def test_every_shipped_plan_is_valid_and_reports_its_motion() -> None:
     assert {r["model"] for r in rows} >= {"lai2011_table1", "lai2011_table2"}
     for row in rows:
         assert row["version"] == plans.PLANNER_VERSION
+        if row["model"] == "lai2011_table1":      # the default max_rate = 20 rad/s
+            assert max(row["peak_abs_dq"]) <= 20.0
+            assert max(abs(v) for v in row["turns_net"]) <= 1.0      # each link <= 1 turn
         assert len(row["peak_abs_dq"]) == 3 and len(row["turns_net"]) == 3
         path = Path(row["file"])
         key = path.stem.removeprefix("plan-")
@@ -106,14 +109,15 @@ def test_stored_only_without_a_plan_names_the_fix(model: ArmModel, no_planning: 
 def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
                                                monkeypatch: pytest.MonkeyPatch,
                                                tmp_path: Path) -> None:
-    """Not shipped: planned once (same plan as the shipped one for the same inputs), written
-    to the cache, and a fresh setup loads it without planning."""
+    """Not shipped (max_rate = inf, the faster unbounded planner): planned once, written to
+    the cache, and a fresh setup loads it without planning."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     shipped_copy = tmp_path / "shipped"
     shipped_copy.mkdir()
     monkeypatch.setattr(plans, "SHIPPED_DIR", shipped_copy)
     monkeypatch.setattr(tl, "_SETUP_CACHE", {})
-    first = make_controller("torque_limited", model, None, LIMITS).setup
+    params = {"max_rate": float("inf")}
+    first = make_controller("torque_limited", model, params, LIMITS).setup
     assert first.plan_file.parent == plans.cache_dir() and first.plan_file.is_file()
 
     def refuse(*_: object) -> None:
@@ -121,7 +125,7 @@ def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
 
     monkeypatch.setattr(tl._Setup, "_compute", refuse)
     monkeypatch.setattr(tl, "_SETUP_CACHE", {})
-    second = make_controller("torque_limited", model, None, LIMITS).setup
+    second = make_controller("torque_limited", model, params, LIMITS).setup
     np.testing.assert_array_equal(second.plan.gains, first.plan.gains)
     np.testing.assert_array_equal(second.plan.x, first.plan.x)
     assert second.roa == first.roa
