@@ -82,12 +82,13 @@ def set_state(node: Node, position: list[float]) -> dict[str, Any]:
     request = SetState.Request(position=position, velocity=[0.0] * len(position))
     response, _ = _call(node, SetState, "/sim_node/set_state", request)
     deadline = time.monotonic() + 10.0
-    exact: JointState | None = None
-    while time.monotonic() < deadline and (exact is None or len(seen) < 50):
+    at: int | None = None             # index of the state that was set
+    while time.monotonic() < deadline and (at is None or len(seen) < at + 50):
         rclpy.spin_once(node, timeout_sec=0.05)
-        if exact is None:
-            exact = next((m for m in seen if list(m.position) == position), None)
-    after = [list(m.position) for m in seen[seen.index(exact):]] if exact is not None else []
+        if at is None:
+            at = next((i for i, m in enumerate(seen) if list(m.position) == position), None)
+    exact = seen[at] if at is not None else None
+    after = [list(m.position) for m in seen[at:]] if at is not None else []
     return {"success": response.success, "message": response.message,
             "seen_exact": exact is not None,
             "exact_velocity": list(exact.velocity) if exact is not None else None,
