@@ -8,7 +8,8 @@ cross-check: both integrate the same Lai 2011 Table 1 chain with RK4 at 1 ms for
 Targets (issue 2): one RK4 step within 3x of MuJoCo's Python-loop mj_step; batch RK4
 throughput at least 10x mujoco.rollout on 2 threads (issue 11: the compiled ``prange``
 kernel ``fast3.rollout`` on 2 numba threads, same chain, same run, same B and steps, both
-recording every state; its final states agree with MuJoCo's to <= 1e-9).
+recording every state, best of 3 runs each; its final states agree with MuJoCo's to
+<= 1e-9).
 Issue 11 item 4: relative energy drift of the passive arm (no torque, no friction) over 100 s
 at 1 kHz for each integrator path (target < 1e-7).
 """
@@ -16,6 +17,7 @@ at 1 kHz for each integrator path (target < 1e-7).
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -148,12 +150,21 @@ def bench_batch(args: argparse.Namespace, model: ArmModel, mj_model: Any, mj_dat
     batch[:, 3:] = 0.0
     tau_b = np.zeros((args.batch, 3))
     fast3.rollout(co, batch[:100], tau_b[:100], dt, 2, trajectory=True)   # warm-up / load
-    start = time.perf_counter()
+
+    def best_rate(run: Callable[[], object], repeats: int = 3) -> float:
+        """Steps per second of the fastest of ``repeats`` runs (load on the shared cores
+        only ever slows a run down)."""
+        best = math.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            run()
+            best = min(best, time.perf_counter() - start)
+        return args.batch * args.steps / best
+
     traj = fast3.rollout(co, batch, tau_b, dt, args.steps, trajectory=True)
-    compiled_rate = args.batch * args.steps / (time.perf_counter() - start)
-    start = time.perf_counter()
-    fast3.rollout(co, batch, tau_b, dt, args.steps)
-    final_rate = args.batch * args.steps / (time.perf_counter() - start)
+    compiled_rate = best_rate(lambda: fast3.rollout(co, batch, tau_b, dt, args.steps,
+                                                    trajectory=True))
+    final_rate = best_rate(lambda: fast3.rollout(co, batch, tau_b, dt, args.steps))
     start = time.perf_counter()
     xb: np.ndarray = batch
     for _ in range(args.steps):
@@ -176,9 +187,8 @@ def bench_batch(args: argparse.Namespace, model: ArmModel, mj_model: Any, mj_dat
     datas = [mujoco.MjData(mj_model) for _ in range(threads)]
     control = np.zeros((args.batch, args.steps, mj_model.nu))
     mujoco.rollout.rollout(mj_model, datas, initial[:10], control[:10])   # warm-up
-    start = time.perf_counter()
     mj_states, _ = mujoco.rollout.rollout(mj_model, datas, initial, control)
-    mj_rate = args.batch * args.steps / (time.perf_counter() - start)
+    mj_rate = best_rate(lambda: mujoco.rollout.rollout(mj_model, datas, initial, control))
     # MuJoCo's full-physics state is [time, qpos, qvel, act]: compare qpos, qvel at the end.
     gap = float(np.abs(mj_states[:, -1, 1:7] - traj[:, -1]).max())
     print(f"\nbatch B={args.batch}, {args.steps} steps, every state recorded "

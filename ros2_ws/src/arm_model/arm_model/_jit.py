@@ -1,6 +1,7 @@
 """Optional numba compilation of the 3-link kernels, with a clean fallback.
 
-``kernel(fn)`` compiles ``fn`` with ``numba.njit(cache=True)`` when numba can be imported and
+``kernel(fn)`` compiles ``fn`` with ``numba.njit(cache=True, error_model="numpy")`` (no
+ZeroDivisionError checks; same arithmetic) when numba can be imported and
 ``ARM_MODEL_JIT`` is not ``0``; otherwise it returns ``fn`` unchanged, so the same Python
 source runs on floats. ``parallel_kernel(fn)`` is the same with ``parallel=True`` (``prange``
 spreads a batch over the cores), or None without numba. The compiled code is cached next to
@@ -34,7 +35,7 @@ def kernel(fn: F) -> F:
     """``fn`` compiled (numba, cached) or unchanged."""
     if not ENABLED:
         return fn
-    compiled: F = cast(F, numba.njit(cache=True, nogil=True)(fn))
+    compiled: F = cast(F, numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
     return compiled
 
 
@@ -43,7 +44,8 @@ def parallel_kernel(fn: F) -> F | None:
     None without numba."""
     if not ENABLED:
         return None
-    compiled: F = cast(F, numba.njit(cache=True, nogil=True, parallel=True)(fn))
+    compiled: F = cast(F, numba.njit(cache=True, nogil=True, parallel=True,
+                                     error_model="numpy")(fn))
     return compiled
 
 
