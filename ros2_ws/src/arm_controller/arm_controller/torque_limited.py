@@ -876,7 +876,8 @@ class TorqueLimitedController(Controller):
     def _attach(self, setup: _Setup) -> None:
         self.setup = setup
         self._tab = setup.tables()
-        self._terms = fast3.make_lai_terms(fast3.Coefficients3.from_model(self.model))
+        # energy for transitions and status only: plain Python (no numba start-up)
+        self._terms = fast3.python_lai_terms(fast3.Coefficients3.from_model(self.model))
         self.reset()
 
     def reset(self) -> None:

@@ -284,6 +284,12 @@ def make_rk4(co: Coefficients3, cos: Trig = math.cos,
     return functools.partial(_kernel_for("rk4", cos, sin), tuple(co))
 
 
+def python_lai_terms(co: Coefficients3) -> Callable[..., tuple[float, ...]]:
+    """:func:`make_lai_terms` on floats in plain Python (never compiled): for callers that
+    evaluate it rarely and should not pay numba's start-up (a controller's status)."""
+    return functools.partial(_PYTHON["lai_terms"], tuple(co))
+
+
 def python_rk4(co: Coefficients3) -> Callable[..., tuple[float, ...]]:
     """:func:`make_rk4` on floats in plain Python (never compiled): the fallback path."""
     return functools.partial(_PYTHON["rk4"], tuple(co))
