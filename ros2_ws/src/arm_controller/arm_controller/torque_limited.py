@@ -580,7 +580,21 @@ class _Setup:
                     f"build it with `armctl plan --preset {model.params.name} "
                     f"--torque-limit {','.join(f'{v:g}' for v in limits)}` or set "
                     "plan_source=auto")
-            stored = self._compute(model, settings, limits)
+            # A search that found nothing is remembered too (it can take minutes).
+            marker = plans.cache_dir() / f"noplan-{self.key}.txt"
+            if not replan and marker.is_file():
+                raise ControllerError(f"{marker.read_text().strip()} (remembered in {marker}; "
+                                      "`armctl plan ... --force` searches again)")
+            try:
+                stored = self._compute(model, settings, limits)
+            except ControllerError as exc:
+                try:
+                    marker.parent.mkdir(parents=True, exist_ok=True)
+                    marker.write_text(f"{exc}\n")
+                except OSError:
+                    pass
+                raise
+            marker.unlink(missing_ok=True)
             self.plan_file = plans.cache_dir() / f"plan-{self.key}.npz"
             try:
                 plans.save(self.plan_file, stored)

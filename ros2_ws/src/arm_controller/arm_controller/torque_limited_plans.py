@@ -16,7 +16,9 @@ Every load is validated: the stored key and version must match, the arrays must 
 expected shapes and be finite, the plan must start at the hanging rest within its torque
 bounds, and the reference must be reproduced by re-integrating the stored knots with the
 *current* dynamics (so a plan made for other coefficients is never flown). A file that fails
-is ignored (and a cached one replaced).
+is ignored (and a cached one replaced). A search that found no plan leaves
+``noplan-<key>.txt`` in the cache with its message, so the same request fails at once next
+time (``armctl plan --force`` searches again).
 """
 
 from __future__ import annotations
@@ -196,6 +198,8 @@ def listing() -> list[dict[str, Any]]:
                 rows.append({"where": where, "file": str(path), "error": str(exc)})
                 continue
             rows.append({"where": where, "file": str(path), "version": version, **meta})
+    for path in sorted(cache_dir().glob("noplan-*.txt")):
+        rows.append({"where": "cached", "file": str(path), "no_plan": path.read_text().strip()})
     return rows
 
 

@@ -176,3 +176,26 @@ def test_collocation_joint_velocity_bound_holds_at_every_knot(model: ArmModel) -
     assert defect < 1e-3                    # the planner's acceptance tolerance
     assert np.abs(knots[:, 3:]).max() <= 0.8
     assert np.abs(u).max(axis=0).tolist() <= [25.5, 34.0]
+
+
+def test_a_failed_search_is_remembered(model: ArmModel, monkeypatch: pytest.MonkeyPatch,
+                                       tmp_path: Path) -> None:
+    """No plan found: the next request with the same key fails at once, naming the cache
+    file and --force; the listing shows it."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+
+    def no_plan(*_: object) -> None:
+        raise ControllerError("torque_limited: no swing-up plan (test)")
+
+    monkeypatch.setattr(tl._Setup, "_compute", no_plan)
+    with pytest.raises(ControllerError, match=r"no swing-up plan \(test\)$"):
+        make_controller("torque_limited", model, None, (20.0, 30.0))
+
+    def refuse(*_: object) -> None:
+        raise AssertionError("searched again")
+
+    monkeypatch.setattr(tl._Setup, "_compute", refuse)
+    with pytest.raises(ControllerError, match=r"remembered in .*noplan-.*--force"):
+        make_controller("torque_limited", model, None, (20.0, 30.0))
+    assert any(r.get("no_plan") for r in plans.listing())
