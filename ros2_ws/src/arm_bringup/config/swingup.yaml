@@ -22,11 +22,15 @@ sim_node:
 swingup:
   ros__parameters:
     model: lai2011_table1
-    # torque_limited balances from the paper's x0 within 30 / 40 N m at t = 5.0 s, the fastest
-    # of the registered controllers (it plans its swing-up at start-up: ~15-30 s of CPU before
-    # the node subscribes; the sim waits for it). The alternative, --set swingup.controller=
-    # lai2011, uses the section below: the paper's printed eta1 = 0.058 does not balance
-    # within 100 s at 1 kHz (lai2011 reproduction report), eta1 = 0.58 latched does at 24.7 s.
+    # torque_limited balances from the paper's x0 within 30 / 40 N m at t = 9.2 s (its
+    # swing-up plan, |dq| <= 20 rad/s, is shipped package data: the node is ready in about a
+    # second; other limits are planned once and cached under $XDG_CACHE_HOME). The
+    # alternative, --set swingup.controller=lai2011, uses the section below: with the paper's
+    # printed eta1 = 0.058 and these 30 / 40 N m limits the latched law does not balance within
+    # 100 s at 1 kHz (it first enters Sigma2 at 209.5 s and the saturated LQR loses the arm;
+    # unlimited it balances at 87.2 s: lai2011 reproduction report); eta1 = 0.58 latched
+    # balances at 24.7 s. latched keeps balance once entered (Lai 2011 has no exit from
+    # Sigma2); lai2011.safety_angle (rad) opts in to a fall-back to swing-up (not in the paper).
     controller: torque_limited
     torque_limits: [30.0, 40.0]
     status_rate_hz: 50.0

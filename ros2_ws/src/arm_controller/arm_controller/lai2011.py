@@ -35,7 +35,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
-import control
 import numpy as np
 from arm_model import ArmModel, fast3
 
@@ -122,6 +121,8 @@ def check_lai_model(model: ArmModel) -> None:
 def lqr_gain(model: ArmModel, q_weight: Array, r_weight: Array) -> tuple[Array, Array, Array]:
     """K, A, B of Lai 2011 eqs. (21)-(24): A, B = model.linearize() at the upright, K from
     the continuous-time Riccati equation (23) via python-control ``lqr``; u = -K x."""
+    import control  # lazily: importing python-control costs ~1.3 s of every process start
+
     a, b = model.linearize()
     gain, _, _ = control.lqr(a, b, q_weight, r_weight)
     return np.asarray(gain, dtype=np.float64), np.asarray(a, np.float64), np.asarray(b, np.float64)
