@@ -54,7 +54,8 @@ def main() -> int:
         print("repair_ros_wheels: run this with the virtual environment's python", file=sys.stderr)
         return 2
     changed = repair(prefix)
-    left = [p for p in (prefix / "share").glob("*/cmake/*.cmake") if "/opt/python/" in p.read_text()]
+    left = [p for p in (prefix / "share").glob("*/cmake/*.cmake")
+            if "/opt/python/" in p.read_text()]
     print(f"repair_ros_wheels: {changed} CMake export file(s) repaired under {prefix / 'share'}")
     if left:
         print(f"repair_ros_wheels: builder paths remain in {[str(p) for p in left[:5]]}",

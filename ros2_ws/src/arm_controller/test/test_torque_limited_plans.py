@@ -18,6 +18,13 @@ from arm_model import ArmModel
 LIMITS = (30.0, 40.0)
 
 
+
+def _torque_limited(model: ArmModel, params: dict | None,
+                    limits: tuple[float, float]) -> tl.TorqueLimitedController:
+    ctrl = make_controller("torque_limited", model, params, limits)
+    assert isinstance(ctrl, tl.TorqueLimitedController)
+    return ctrl
+
 @pytest.fixture
 def model() -> ArmModel:
     return ArmModel.from_preset("lai2011_table1")
@@ -48,7 +55,7 @@ def test_graph_case_is_shipped_and_flies_without_planning(
     from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))       # empty cache
-    ctrl = make_controller("torque_limited", model, None, LIMITS)
+    ctrl = _torque_limited(model, None, LIMITS)
     assert ctrl.setup.plan_file.parent == plans.SHIPPED_DIR
     result = simulate(model, ctrl, [math.pi, 0, math.pi / 8, 0, 0, 0],
                       EpisodeConfig(duration=12.0), PlantOptions(torque_limits=LIMITS))
@@ -117,7 +124,7 @@ def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
     monkeypatch.setattr(plans, "SHIPPED_DIR", shipped_copy)
     monkeypatch.setattr(tl, "_SETUP_CACHE", {})
     params = {"max_rate": float("inf")}
-    first = make_controller("torque_limited", model, params, LIMITS).setup
+    first = _torque_limited(model, params, LIMITS).setup
     assert first.plan_file.parent == plans.cache_dir() and first.plan_file.is_file()
 
     def refuse(*_: object) -> None:
@@ -125,7 +132,7 @@ def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
 
     monkeypatch.setattr(tl._Setup, "_compute", refuse)
     monkeypatch.setattr(tl, "_SETUP_CACHE", {})
-    second = make_controller("torque_limited", model, params, LIMITS).setup
+    second = _torque_limited(model, params, LIMITS).setup
     np.testing.assert_array_equal(second.plan.gains, first.plan.gains)
     np.testing.assert_array_equal(second.plan.x, first.plan.x)
     assert second.roa == first.roa
@@ -156,7 +163,7 @@ def test_planner_acceptance_flies_the_shipped_plan_but_not_under_tiny_limits(
     same plan must be flown within 3 / 4 N m."""
     import copy
 
-    setup = make_controller("torque_limited", model, None, LIMITS).setup
+    setup = _torque_limited(model, None, LIMITS).setup
     assert setup.flies(model, setup.stored)
     weak = copy.copy(setup)
     weak.limits = np.array([3.0, 4.0])

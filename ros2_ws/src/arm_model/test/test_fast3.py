@@ -51,7 +51,7 @@ def test_compiled_python_and_numpy_bindings_agree() -> None:
     assert traj.shape == (100, 5, 6)
     np.testing.assert_array_equal(traj[:, -1], final)
     np.testing.assert_allclose(traj[:, 0], arrays, rtol=1e-13, atol=1e-13)
-    ref = x
+    ref: np.ndarray = x
     for _ in range(5):
         ref = rk4_step(model, ref, tau, 1e-3)
     np.testing.assert_allclose(final, ref, rtol=1e-12, atol=1e-12)
