@@ -14,6 +14,7 @@ from .errors import NotAnEquilibriumError, QueryError
 
 Array = NDArray[np.floating[Any]]
 
+TESTS = ("linear", "stlc", "vibration")   # the tests a query may ask for
 # Gravity used when a query asks for gravity on a model whose own gravity is 0 (Lai 2011's g).
 STANDARD_GRAVITY = 9.8
 # A passive joint counts as unloaded when its gravity torque is at most this (N m).

@@ -10,52 +10,24 @@ zero/empty value (``stlc_verdict`` is then ""); ``details_json["tests_run"]`` li
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from arm_model import ArmModel
+from arm_model import ArmModel, ArmParameters
 from arm_model.flexible import FlexibleArmModel
 
 from .errors import NotAnEquilibriumError, QueryError
+from .fields import RESPONSE_FIELDS as RESPONSE_FIELDS  # re-exported (their old home)
+from .fields import dumps
+from .fields import error_response_fields as error_response_fields
+from .fields import json_safe as json_safe
 from .linear import DEFAULT_RTOL, LinearControllability, linear_at_equilibrium
-from .models import build_model, parse_configuration, require_equilibrium
+from .models import TESTS, build_model, parse_configuration, require_equilibrium
 from .stlc import DEFAULT_DEPTH, StlcResult, stlc_test
 from .vibration import VibrationResult, flexible_model, vibration_test
-
-TESTS = ("linear", "stlc", "vibration")
-
-RESPONSE_FIELDS = ("success", "message", "state_dimension", "linear_rank",
-                   "linearly_controllable", "condition_number", "stlc_verdict",
-                   "accessibility_rank", "vibration_min_singular_value", "modal_reachability",
-                   "details_json")
-
-
-def json_safe(value: Any) -> Any:
-    """Plain JSON: non-finite floats become null, complex numbers [re, im], arrays lists."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return json_safe(value.tolist())
-    if isinstance(value, complex):
-        return [json_safe(value.real), json_safe(value.imag)]
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
-def dumps(value: Any, indent: int | None = None) -> str:
-    return json.dumps(json_safe(value), indent=indent, allow_nan=False)
 
 
 @dataclass(frozen=True)
@@ -129,15 +101,6 @@ class ControllabilityReport:
         }
 
 
-def error_response_fields(error: Exception) -> dict[str, Any]:
-    """The response for a query that failed: success false and the error's message."""
-    return {"success": False, "message": str(error), "state_dimension": 0, "linear_rank": 0,
-            "linearly_controllable": False, "condition_number": 0.0, "stlc_verdict": "",
-            "accessibility_rank": 0, "vibration_min_singular_value": 0.0,
-            "modal_reachability": [],
-            "details_json": dumps({"error": type(error).__name__, "message": str(error)})}
-
-
 def _check_tests(tests: Sequence[str] | None) -> tuple[str, ...]:
     if tests is None:
         return ()
@@ -151,30 +114,33 @@ def _check_tests(tests: Sequence[str] | None) -> tuple[str, ...]:
 
 
 @lru_cache(maxsize=64)
-def _cached_model(source: str, passive: tuple[int, ...] | None,
+def _cached_model(source: str | ArmParameters, passive: tuple[int, ...] | None,
                   gravity: bool | None) -> ArmModel:
     return build_model(source, passive, gravity)
 
 
 @lru_cache(maxsize=32)
-def _cached_flexible(source: str, passive: tuple[int, ...] | None, gravity: bool | None,
-                     all_links_flexible: bool) -> FlexibleArmModel:
+def _cached_flexible(source: str | ArmParameters, passive: tuple[int, ...] | None,
+                     gravity: bool | None, all_links_flexible: bool) -> FlexibleArmModel:
     return flexible_model(_cached_model(source, passive, gravity).params, all_links_flexible)
 
 
-def answer_query(model_source: str, passive_joints: Sequence[int] | None = None,
+def answer_query(model_source: str | ArmParameters, passive_joints: Sequence[int] | None = None,
                  gravity: bool | None = None, configuration: Sequence[float] | None = None,
                  tests: Sequence[str] | None = None, *, depth: int = DEFAULT_DEPTH,
                  rtol: float = DEFAULT_RTOL,
                  all_links_flexible: bool = False) -> ControllabilityReport:
     """Run the requested tests (Controllability.srv semantics) and return the report.
 
-    ``model_source``: preset name or YAML path; ``passive_joints`` 1-based (empty/None = the
-    model's own); ``gravity``: on/off (None = the model's own); ``configuration``: 0, N or 2N
-    numbers (empty = upright at rest); ``tests``: any of "linear", "stlc", "vibration" (empty =
-    all that apply: linear and stlc at equilibria, vibration when a link is flexible).
+    ``model_source``: preset name, YAML path or parameters (a request from the network is
+    resolved and checked by :mod:`arm_analysis.remote` first: never pass a peer's string here,
+    it is opened as a path); ``passive_joints`` 1-based (empty/None = the model's own);
+    ``gravity``: on/off (None = the model's own); ``configuration``: 0, N or 2N numbers (empty =
+    upright at rest); ``tests``: any of "linear", "stlc", "vibration" (empty = all that apply:
+    linear and stlc at equilibria, vibration when a link is flexible).
     """
-    if not isinstance(model_source, str) or not model_source:
+    if not isinstance(model_source, ArmParameters) and (
+            not isinstance(model_source, str) or not model_source):
         raise QueryError("model must be a preset name or a model YAML path (got empty)")
     requested = _check_tests(tests)
     passive = tuple(int(j) for j in passive_joints) if passive_joints else None

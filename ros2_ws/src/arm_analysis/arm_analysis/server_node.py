@@ -1,12 +1,24 @@
 """``controllability_server``: ``/arm_analysis/controllability`` (arm_interfaces/Controllability).
 
-``ros2 run arm_analysis controllability_server``; parameter ``model`` (preset or YAML path)
-answers requests whose ``model`` is empty, ``warm_up`` (default true) answers the default
-query for it once at start-up. Each request is answered by
-:func:`arm_analysis.report.answer_query`, whose report maps 1:1 to the response fields; the
-models and the symbolic work are cached there, and whole answers are cached here by request.
-A bad request (unknown model, out-of-range joint, malformed configuration, unknown test)
-gets ``success: false`` and the error in ``message``; the node never dies of a request.
+``ros2 run arm_analysis controllability_server``. A request's ``model`` is a preset name or the
+bare name of a model the operator put in ``models_dir`` (``<models_dir>/<name>.yaml``; see
+:mod:`arm_analysis.remote`): never a path, nothing else is opened, and any other name gets
+``unknown model 'x'; known: [...]``. An empty ``model`` means the node's ``model`` parameter,
+which the operator may also set to a YAML path (loaded once at start-up).
+
+Parameters: ``model`` (default ``lai2011_table1``), ``models_dir`` (default empty = presets
+only), ``max_links`` (default 4, in [2, 10]: larger models are rejected), ``symbolic_budget_s``
+(default 5.0 s, in [0.1, 3600]: the analysis of one request runs in a child process,
+:mod:`arm_analysis.worker`, which is killed when the budget is spent), ``warm_up`` (default
+true: answer the default query once at start-up, so the first request finds the caches warm).
+
+Each request is checked first (model name, max_links, the lengths of ``configuration``,
+``passive_joints`` and ``tests``), then answered by :func:`arm_analysis.report.answer_query` in
+the worker, whose report maps 1:1 to the response fields; the models and the symbolic work are
+cached in the worker, whole answers here by request. A bad request, or one over a limit, gets
+``success: false`` and the reason in ``message`` (a limit's message starts with its parameter
+name and gives its value); a message never quotes a model file. The node never dies of a
+request.
 """
 
 from __future__ import annotations
@@ -17,69 +29,133 @@ from typing import Any
 
 import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
 from arm_interfaces.srv import Controllability
+from arm_model import ArmParameters, load_model_source
+from arm_model.errors import ArmModelError
 from arm_tools.node_main import run_node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from arm_analysis.report import answer_query, error_response_fields
+from arm_analysis.fields import error_response_fields
+from arm_analysis.remote import (
+    Limits,
+    PreparedQuery,
+    UnknownModelError,
+    check_links,
+    load_model,
+    prepare_query,
+)
+from arm_analysis.worker import QueryWorker
 
 _CACHE_SIZE = 128
-Key = tuple[str, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
+Key = tuple[str, ArmParameters, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
 class ControllabilityServer(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("controllability_server", **node_options)
-        descriptor = ParameterDescriptor(
-            description="model used when a request's model is empty (preset or YAML path)")
-        self.model = str(self.declare_parameter("model", "lai2011_table1", descriptor).value)
+        self.model = str(self.declare_parameter("model", "lai2011_table1", ParameterDescriptor(
+            description="model for requests whose model is empty: a preset, a models_dir "
+            "name or a YAML path (read once at start-up)")).value)
+        self.models_dir = str(self.declare_parameter("models_dir", "", ParameterDescriptor(
+            description="directory of <name>.yaml models requests may name (bare names "
+            "only); empty = presets only")).value)
+        # dynamic_typing: `max_links:=4.0` or `symbolic_budget_s:=2` reach Limits, which
+        # names the parameter and its range, instead of failing in rclpy with a traceback.
+        max_links = self.declare_parameter("max_links", 4, ParameterDescriptor(
+            description="requests for models with more links are rejected (2..10)",
+            dynamic_typing=True)).value
+        budget = self.declare_parameter("symbolic_budget_s", 5.0, ParameterDescriptor(
+            description="seconds of analysis one request may take (0.1..3600); the worker "
+            "process doing it is killed after that", dynamic_typing=True)).value
+        self.limits = Limits(max_links, budget)
         warm = self.declare_parameter("warm_up", True, ParameterDescriptor(
             description="answer the default query for `model` once at start-up, so the first "
             "request does not wait for the symbolic work (a few seconds)")).value
+        self.default_params = self._default_model()
         self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
+        self.worker = QueryWorker()
+        self.worker.start()      # it imports while the node comes up
         self.create_service(Controllability, "/arm_analysis/controllability", self._on_request)
-        self.get_logger().info(f"serving /arm_analysis/controllability (model {self.model})")
+        self.get_logger().info(
+            f"serving /arm_analysis/controllability (model {self.model}, models_dir "
+            f"{self.models_dir or '(none: presets only)'}, max_links {self.limits.max_links}, "
+            f"symbolic_budget_s {self.limits.symbolic_budget_s:g})")
         self._warm_timer = self.create_timer(0.1, self._warm_up) if warm else None
+
+    def _default_model(self) -> ArmParameters:
+        """The ``model`` parameter: operator configuration, so a path is allowed here (a
+        ValueError naming the parameter ends the node with exit code 2)."""
+        try:
+            params = load_model(self.model, self.models_dir)
+        except UnknownModelError:
+            if "/" not in self.model and not self.model.endswith((".yaml", ".yml")):
+                raise ValueError(f"parameter model: {self.model!r} is no preset, no models_dir "
+                                 "model and no YAML path") from None
+            try:
+                params = load_model_source(self.model)
+            except ArmModelError as exc:
+                raise ValueError(f"parameter model: {exc}") from exc
+        try:
+            check_links(self.model, params, self.limits)
+        except ValueError as exc:
+            raise ValueError(f"parameter model: {exc}") from exc
+        return params
 
     def _warm_up(self) -> None:
         if self._warm_timer is not None:
             self._warm_timer.cancel()
             self._warm_timer = None
         start = time.monotonic()
-        try:
-            self._answer(Controllability.Request(model=self.model, gravity=True))
-        except Exception as exc:  # a bad default model: each request reports it
-            self.get_logger().warning(f"warm-up for {self.model!r} failed: {exc}")
+        fields = self._answer(Controllability.Request(model="", gravity=True))
+        if not fields["success"]:
+            self.get_logger().warning(f"warm-up for {self.model!r} failed: {fields['message']}")
             return
         self.get_logger().info(f"warm-up done in {time.monotonic() - start:.1f} s")
 
+    def _prepare(self, request: Controllability.Request) -> PreparedQuery:
+        name = str(request.model)
+        params = load_model(name, self.models_dir) if name else self.default_params
+        return prepare_query(name or self.model, params, self.limits,
+                             [int(j) for j in request.passive_joints], bool(request.gravity),
+                             request.configuration, [str(t) for t in request.tests])
+
     def _answer(self, request: Controllability.Request) -> dict[str, Any]:
-        key: Key = (request.model or self.model,
-                    tuple(int(j) for j in request.passive_joints), bool(request.gravity),
-                    tuple(float(v) for v in request.configuration),
-                    tuple(str(t) for t in request.tests))
+        try:
+            query = self._prepare(request)
+        except ValueError as exc:
+            return error_response_fields(exc)
+        key: Key = (query.name, query.params, query.passive_joints, bool(query.gravity),
+                    query.configuration, query.tests)
         cached = self._answers.get(key)
         if cached is not None:
             self._answers.move_to_end(key)
             return cached
-        report = answer_query(key[0], list(key[1]), key[2], list(key[3]), list(key[4]))
-        fields = report.to_response_fields()
-        self._answers[key] = fields
-        if len(self._answers) > _CACHE_SIZE:
-            self._answers.popitem(last=False)
+        try:
+            fields = self.worker.answer(query, self.limits.symbolic_budget_s)
+        except ValueError as exc:     # over the budget, or the worker died
+            return error_response_fields(exc)
+        if fields["success"]:
+            self._answers[key] = fields
+            if len(self._answers) > _CACHE_SIZE:
+                self._answers.popitem(last=False)
         return fields
 
     def _on_request(self, request: Controllability.Request,
                     response: Controllability.Response) -> Controllability.Response:
         try:
             fields = self._answer(request)
-        except Exception as exc:
-            self.get_logger().warning(f"request failed: {exc}")
+        except Exception as exc:   # a bug must not end the node
             fields = error_response_fields(exc)
+        if not fields["success"]:
+            self.get_logger().warning(f"request failed: {fields['message']}")
         for name, value in fields.items():
             setattr(response, name, value)
         return response
+
+    def destroy_node(self) -> None:
+        self.worker.close()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
