@@ -136,7 +136,9 @@ def resolve_model(name: str, models_dir: str | Path | None) -> Path:
 @lru_cache(maxsize=64)
 def _parse(path: Path, mtime_ns: int, size: int, name: str) -> ArmParameters:
     # mtime and size in the key: an edited file is read again.
-    with open(path, "rb") as stream:
+    # O_NOFOLLOW: a symlink swapped in after resolve_model's check is not followed.
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as stream:
         text = stream.read(MAX_MODEL_BYTES + 1)
     if len(text) > MAX_MODEL_BYTES:
         raise ValueError("too large")
