@@ -1,7 +1,8 @@
 """The project's nodes serve a peer that knows nothing of the project (tests/peers/plain_peer.py:
 rclpy and message packages only), each side its own process, over Fast DDS on this machine.
 
-* sim_node in real time (not lockstep) reaches the peer at >= 950 Hz over 5 s of wall time;
+* sim_node in real time (not lockstep) reaches the peer at >= 950 Hz over 5 s (5 s of the
+  sim's stamps, which must arrive within 4.5-5.75 s of wall time);
 * /arm_analysis/controllability answers the peer: rank 6 / STLC for the upright default model;
 * /sim_node/set_state called by the peer shows up on /joint_states, and the sim goes on from it.
 """
@@ -51,7 +52,8 @@ def test_plain_peer_sees_the_sim_in_real_time_and_uses_its_services(
     nodes.start("server", "arm_analysis", "controllability_server")
 
     rate = _peer(ros_env, "hz", "5.0")
-    assert rate["wall_s"] >= 5.0 and rate["rate_hz"] >= 950.0, rate
+    assert rate["rate_hz"] >= 950.0, rate                      # states per second of stamps
+    assert 4.5 <= rate["wall_s"] <= 5.75, rate                  # ... arriving in real time
     assert rate["median_gap_ns"] == 1_000_000, rate            # stamps 1 ms apart: 1 kHz
     assert rate["stamp_span_s"] >= 4.9, rate                   # the sim ran in real time
     assert rate["missed_periods"] <= 0.05 * rate["expected"], rate

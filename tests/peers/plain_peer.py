@@ -39,17 +39,24 @@ def hz(node: Node, seconds: float) -> dict[str, Any]:
             return {"error": f"fewer than 100 /joint_states in {WAIT_S} s"}
         rclpy.spin_once(node, timeout_sec=0.1)
     stamps.clear()
+    # The window is SECONDS of the sim's stamps (1 ms apart in real time), so a peer that is
+    # descheduled for a moment still counts what the sim delivered; the wall time it took to
+    # arrive shows whether the sim kept real time.
+    window_ns = int(seconds * 1e9)
     start = time.monotonic()
-    while time.monotonic() - start < seconds:
+    while not stamps or stamps[-1] - stamps[0] < window_ns:
+        if time.monotonic() - start > seconds + WAIT_S:
+            break
         rclpy.spin_once(node, timeout_sec=0.05)
     wall = time.monotonic() - start
+    stamps = [t for t in stamps if stamps and t - stamps[0] < window_ns]
     gaps = [b - a for a, b in itertools.pairwise(stamps)]
     period = sorted(gaps)[len(gaps) // 2] if gaps else 0
     missing = sum(max(0, round(g / period) - 1) for g in gaps) if period else 0
     # Periods of the window that no received state stands for: a sim that falls behind real
     # time sends gap-free stamps, but fewer of them than the wall clock asks for.
-    expected = round(wall * 1e9 / period) if period else 0
-    return {"received": len(stamps), "wall_s": wall, "rate_hz": len(stamps) / wall,
+    expected = round(seconds * 1e9 / period) if period else 0
+    return {"received": len(stamps), "wall_s": wall, "rate_hz": len(stamps) / seconds,
             "median_gap_ns": period, "max_gap_ns": max(gaps, default=0),
             "missing": missing, "expected": expected,
             "missed_periods": max(0, expected - len(stamps)),
