@@ -3,9 +3,9 @@
 <package format="3">
   <name>arm_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages and services of the underactuated arm node graph. The single source of truth
-    for both runtimes: rosidl generates code from these files under ROS 2; the embedded runtime and
-    the bag tools parse the same files at run time.</description>
+  <description>Messages and services of the underactuated arm node graph, built by colcon
+    (ament_cmake + rosidl). The bag tools (rosbags) read the same files for the bags' message
+    definitions.</description>
   <maintainer email="maintainers@example.org">arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
