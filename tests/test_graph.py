@@ -147,6 +147,67 @@ def _read_bag_with_rosbags(bag: Path) -> dict[str, list[tuple[int, Any]]]:
     return out
 
 
+def _check_foxglove_topics(bag_dir: Path, bag: dict[str, list[tuple[int, Any]]]) -> None:
+    """/robot_description (the URDF, latched QoS, at t = 0) and /tf (100 Hz of sim time): every
+    transform equals arm_model's forward kinematics of the /joint_states sample of its stamp."""
+    import xml.etree.ElementTree as ET
+    from dataclasses import replace
+
+    import numpy as np
+    from arm_bringup.graph import urdf_file
+    from arm_model import FlexibleArmModel, FlexibleLink, load_preset
+    from rosbags.interfaces import QosDurability, QosReliability
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag_dir) as reader:
+        qos = {c.topic: getattr(c.ext, "offered_qos_profiles", []) for c in reader.connections}
+    (latched,) = qos["/robot_description"]
+    assert latched.durability == QosDurability.TRANSIENT_LOCAL
+    assert latched.reliability == QosReliability.RELIABLE and latched.depth == 1
+    assert [q.durability for q in qos["/tf"]] == [QosDurability.VOLATILE]
+    assert [q.reliability for q in qos["/tf"]] == [QosReliability.RELIABLE]
+    ((t_desc, description),) = bag["/robot_description"]
+    assert t_desc == 0 and description.data == urdf_file().read_text()
+    # The recorded URDF parses and has the preset's lengths as joint offsets.
+    params = load_preset("lai2011_table1")
+    lengths = [link.length for link in params.links]
+    joints = {j.get("name"): j for j in ET.fromstring(description.data).iter("joint")}
+    offsets = [float(str(joints[name].find("origin").get("xyz")).split()[2])  # type: ignore
+               for name in ("joint2", "joint3", "tip_joint")]
+    assert offsets == lengths
+
+    states = {t: m for t, m in bag["/joint_states"]}
+    tfs = bag["/tf"]
+    assert [t for t, _ in tfs] == [t for t in sorted(states) if t % 10_000_000 == 0]
+    # arm_model's kinematics (FlexibleArmModel.point_position at zero deflection: the last
+    # link given beam data), for every /tf stamp at once; its plane (x, y) is the URDF's (-x, z).
+    last = params.links[-1]
+    beam = FlexibleLink(youngs_modulus=1e9, area_moment=1e-9,
+                        linear_density=last.mass / last.length)
+    fk = FlexibleArmModel(params.with_changes(links=(*params.links[:-1],
+                                                      replace(last, flexible=beam))))
+    q = np.array([[*states[t].position, 0.0] for t, _ in tfs])
+    ends = [fk.point_position(q, i + 1, [0.0, lengths[i]]) for i in range(3)]  # (n, 2, 2)
+    worst = 0.0
+    for k, (t_ns, msg) in enumerate(tfs):
+        assert [(x.header.frame_id, x.child_frame_id) for x in msg.transforms] == [
+            ("world", "link1"), ("link1", "link2"), ("link2", "link3")]
+        origin, angle = np.zeros(3), 0.0       # pose of the parent frame in the world
+        for i, x in enumerate(msg.transforms):
+            assert x.header.stamp.sec * 10**9 + x.header.stamp.nanosec == t_ns
+            r, v = x.transform.rotation, x.transform.translation
+            assert r.x == 0.0 and r.z == 0.0 and math.isclose(r.y**2 + r.w**2, 1.0)
+            c, s = math.cos(angle), math.sin(angle)       # parent frame: about y by angle
+            origin = origin + np.array([c * v.x + s * v.z, v.y, -s * v.x + c * v.z])
+            angle += 2.0 * math.atan2(r.y, r.w)
+            o_fk, tip_fk = ends[i][k]
+            d = tip_fk - o_fk
+            wrapped = math.remainder(angle - math.atan2(-d[0], d[1]), 2 * math.pi)
+            worst = max(worst, float(np.abs(origin[[0, 2]] * [-1, 1] - o_fk).max()),
+                        abs(origin[1]), abs(wrapped))
+    assert worst < 1e-9, worst
+
+
 def _headless_balance_time() -> float:
     """The graph's controller and plant in one process (arm_controller.episode)."""
     from arm_controller.base import make_controller
@@ -219,7 +280,10 @@ def test_graph_swings_up_to_balance_in_lockstep(ros_env: dict[str, str], tmp_pat
         "/joint_states": "sensor_msgs/msg/JointState",
         "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
         "/arm_controller/status": "arm_interfaces/msg/ControllerStatus",
+        "/robot_description": "std_msgs/msg/String",
+        "/tf": "tf2_msgs/msg/TFMessage",
     }
+    _check_foxglove_topics(out / "bag", bag)
     states = bag["/joint_states"]
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in states]
     end = stamps[-1]

@@ -11,13 +11,24 @@ itself when balance was held for ``hold_s`` or at ``max_sim_time``; SIGINT write
 Chunks are closed at every whole second of sim time (deterministic), and after one second of
 wall time without new data (a stalled or dying graph still has everything on disk).
 
+Foxglove-ready: the bag also holds ``/robot_description`` (std_msgs/String, the package's
+``urdf/arm.urdf``, once at t = 0, recorded as offered transient-local, reliable, depth 1 like
+robot_state_publisher's) and ``/tf`` (tf2_msgs/msg/TFMessage, world -> link1 -> link2 -> link3
+from the URDF's joint origins and axes, :mod:`arm_bringup.tf_frames`), computed from the
+recorded ``/joint_states``: one TFMessage with the recorded state's stamp, written right after
+that state, for the first state at or after every 1 / ``tf_rate_hz`` of sim time. tf2_msgs
+has no wheel here: the TFMessages are serialized by rosbags' typestore
+(``arm_tools.interfaces.typestore()``), which has its definition. Opening the bag in Foxglove's
+3D panel shows the arm moving.
+
 Parameters: ``output`` (bag directory, must not exist), ``storage`` (mcap | sqlite3),
-``hold_s``, ``max_sim_time``, ``pair_commands``.
+``hold_s``, ``max_sim_time``, ``pair_commands``, ``tf_rate_hz`` (Hz of sim time; 0 = no /tf).
 """
 
 from __future__ import annotations
 
 import functools
+import struct
 import time
 from typing import Any
 
@@ -27,12 +38,30 @@ from arm_tools.bag import BagWriter
 from arm_tools.node_main import run_node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
-from arm_bringup.recorder_core import STATUS, TOPICS, Item, Orderer, StopRule, status_mode
+from arm_bringup.graph import urdf_file
+from arm_bringup.recorder_core import (
+    JOINT_STATES,
+    STATUS,
+    TOPICS,
+    Item,
+    Orderer,
+    StopRule,
+    status_mode,
+)
+from arm_bringup.tf_frames import TF_TYPE, TfChain, TfSampler, joint_state_values
+
+ROBOT_DESCRIPTION = "/robot_description"
+TF = "/tf"
+# As robot_state_publisher offers /robot_description (latched) and tf2_ros's
+# TransformBroadcaster offers /tf (reliable, volatile, keep last 100).
+ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                   reliability=ReliabilityPolicy.RELIABLE)
+TF_QOS = QoSProfile(depth=100)
 
 MESSAGE_TYPES: dict[str, type] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -47,6 +76,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "hold_s": (2.0, "stop after balance was held this long (sim s); 0 = never"),
     "max_sim_time": (0.0, "stop at this sim time (s); 0 = never"),
     "pair_commands": (True, "stamp command k with state k's time (lockstep)"),
+    "tf_rate_hz": (100.0, "write /tf from the joint states at this rate (Hz of sim time); 0 = off"),
 }
 
 
@@ -59,6 +89,10 @@ class RecorderNode(Node):
             descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
             p[name] = self.declare_parameter(name, default, descriptor).value
         self.rule = StopRule(float(p["hold_s"]), float(p["max_sim_time"]))
+        self.tf_sampler = TfSampler(float(p["tf_rate_hz"]))
+        urdf = urdf_file().read_text()
+        self.tf_chain: TfChain | None = (TfChain.from_urdf(urdf)
+                                         if self.tf_sampler.period_ns else None)
         self.orderer = Orderer(bool(p["pair_commands"]))
         # Flushing is ours: chunks close at sim-time boundaries, which keeps files identical.
         self.bag = BagWriter(str(p["output"]), storage=str(p["storage"]),
@@ -72,8 +106,15 @@ class RecorderNode(Node):
             self.bag.add_topic(topic, type_name)   # offered QoS: reliable, volatile, depth 10
             self.create_subscription(MESSAGE_TYPES[type_name], topic,
                                      functools.partial(self._on_data, topic), deep, raw=True)
+        self.bag.add_topic(ROBOT_DESCRIPTION, "std_msgs/msg/String", ROBOT_DESCRIPTION_QOS)
+        self.bag.write(ROBOT_DESCRIPTION, 0, String(data=urdf))      # the bag's first message
+        self.written += 1
+        if self.tf_chain is not None:
+            self.bag.add_topic(TF, TF_TYPE, TF_QOS)
         self.create_timer(0.25, self._on_timer)
-        self.get_logger().info(f"recording {sorted(TOPICS)} to {p['output']}")
+        extra = [ROBOT_DESCRIPTION] + ([TF] if self.tf_chain is not None else [])
+        self.get_logger().info(f"recording {sorted(TOPICS)} (+ {', '.join(extra)}) "
+                               f"to {p['output']}")
 
     def _write(self, items: list[Item]) -> None:
         """Write in order; nothing past the stop rule's cutoff (known once balance is seen)."""
@@ -85,11 +126,27 @@ class RecorderNode(Node):
                 self.rule.status(item.stamp, status_mode(item.data))
             self.bag.write(item.topic, item.stamp, item.data)
             self.written += 1
+            if item.topic == JOINT_STATES and self.tf_chain is not None \
+                    and self.tf_sampler.due(item.stamp):
+                self._write_tf(item)
             self._last_write = time.monotonic()
             if item.stamp >= self._next_flush_ns:
                 self.bag.flush()
                 self._last_flush = time.monotonic()
                 self._next_flush_ns = (item.stamp // 1_000_000_000 + 1) * 1_000_000_000
+
+    def _write_tf(self, state: Item) -> None:
+        """/tf of a written joint state, with its stamp (right after it in the bag)."""
+        assert self.tf_chain is not None
+        try:
+            names, positions = joint_state_values(state.data)
+            data = self.tf_chain.tf_cdr(state.stamp, names, positions)
+        except (ValueError, KeyError, IndexError, struct.error) as exc:
+            self.get_logger().warning(f"no /tf from here on: {exc}")
+            self.tf_chain = None
+            return
+        self.bag.write(TF, state.stamp, data)
+        self.written += 1
 
     def _on_data(self, topic: str, data: bytes) -> None:
         if self.done:
