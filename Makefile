@@ -59,6 +59,7 @@ lint: $(BUILT)
 demo: $(BUILT)
 	rm -rf out/demo
 	$(IN_WS) armctl launch arm_bringup swingup --out out/demo --timeout 600
+	$(IN_WS) armctl bag animate out/demo/bag --out out/demo/arm.gif
 
 bench: $(BUILT)
 	$(PIP) mujoco

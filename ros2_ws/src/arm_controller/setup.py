@@ -25,6 +25,7 @@ setup(
             "sweep = arm_controller.cli:register_sweep",
             "plan = arm_controller.plan_cli:register_plan",
         ],
+        "armctl.bag_verbs": ["animate = arm_controller.bag_animate:add_animate"],
         "armctl.reproducers": [
             "lai2011 = arm_controller.reproduce:main",
             "torque_limited = arm_controller.torque_limited_report:main",
