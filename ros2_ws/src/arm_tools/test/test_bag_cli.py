@@ -144,3 +144,28 @@ def test_recover_after_the_recorder_is_killed(tmp_path: Path, spawn: Any, armctl
     store: Any = interfaces.typestore()
     assert [store.deserialize_cdr(raw, "std_msgs/msg/String").data
             for _, raw in _stream(rescued)] == ["kept"] * 20
+
+
+def test_play_skips_a_topic_whose_type_is_not_installed(tmp_path: Path, spawn: Any,
+                                                        armctl: Any, run: Any) -> None:
+    # The graph's bags carry /tf (tf2_msgs/msg/TFMessage), whose package has no wheel here.
+    store = interfaces.typestore()
+    tf_type = "tf2_msgs/msg/TFMessage"
+    tf_bytes = bytes(store.serialize_cdr(store.types[tf_type](transforms=[]), tf_type))
+    bag_dir = tmp_path / "bag"
+    start = 1_000_000_000_000
+    with BagWriter(bag_dir) as bag:
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+        bag.add_topic("/tf", tf_type)
+        for i in range(5):
+            bag.write("/tf", start + i * 100_000_000, tf_bytes)
+            bag.write("/chatter", start + i * 100_000_000, String(data=str(i)))
+    chatter = spawn(armctl("topic", "echo", "/chatter", "--times", "5", "--timeout", "30"))
+    play = spawn(armctl("bag", "play", str(bag_dir), "--wait-for-subscribers", "1"))
+    code, out, err = chatter.finish(timeout=60)
+    assert code == 0, err
+    assert [yaml.safe_load(d)["data"] for d in out.split("---\n") if d.strip()] == list("01234")
+    code, _out, err = play.finish(timeout=30)
+    assert code == 0 and "skipping /tf" in err and "tf2_msgs" in err, err
+    asked = run(armctl("bag", "play", str(bag_dir), "--topics", "/tf"))
+    assert asked.returncode == 2 and "tf2_msgs/msg/TFMessage" in asked.stderr, asked.stderr

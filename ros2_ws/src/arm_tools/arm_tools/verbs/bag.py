@@ -153,8 +153,16 @@ def _play(args: argparse.Namespace) -> int:
         publishers: dict[str, Any] = {}
         for name in sorted(wanted):
             info = topics[name]
-            publishers[name] = cli.node.create_publisher(
-                get_message(info.type_name), name, _play_qos(info))
+            try:
+                msg_class = get_message(info.type_name)
+            except UnknownTypeError as exc:
+                if args.topics:
+                    raise
+                # rclpy needs the type's package to publish even raw bytes; the graph's /tf
+                # (tf2_msgs, no wheel here) is played wherever tf2_msgs is installed.
+                print(f"armctl bag play: skipping {name}: {exc}", file=sys.stderr, flush=True)
+                continue
+            publishers[name] = cli.node.create_publisher(msg_class, name, _play_qos(info))
         clock_pub = cli.node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers:
             n = args.wait_for_subscribers
