@@ -55,11 +55,12 @@ lint: $(BUILT)
 	$(VENV)/bin/mypy
 
 # The whole node graph (sim in lockstep, swingup, controllability_server, recorder), each node
-# its own real-rclpy process, until balance is held 2 s: out/demo/bag, summary.json, PNGs.
+# its own real-rclpy process, until balance is held 2 s: out/demo/bag, summary.json, PNGs,
+# and arm.gif (15 fps, like docs/figures/swingup.gif, to keep the demo short).
 demo: $(BUILT)
 	rm -rf out/demo
 	$(IN_WS) armctl launch arm_bringup swingup --out out/demo --timeout 600
-	$(IN_WS) armctl bag animate out/demo/bag --out out/demo/arm.gif
+	$(IN_WS) armctl bag animate out/demo/bag --out out/demo/arm.gif --fps 15 --width 420
 
 bench: $(BUILT)
 	$(PIP) mujoco
