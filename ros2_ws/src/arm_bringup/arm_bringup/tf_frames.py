@@ -2,7 +2,7 @@
 
 ``graph_recorder`` writes ``/tf`` (``tf2_msgs/msg/TFMessage``) from the recorded
 ``/joint_states`` so that Foxglove's 3D panel (or RViz) shows the arm moving, without
-robot_state_publisher. The URDF is read with ``xml.etree``: every moving joint (revolute,
+robot_state_publisher. The URDF is read by ``arm_model.urdf``: every moving joint (revolute,
 continuous, prismatic) becomes one ``geometry_msgs/TransformStamped`` from its parent link's
 frame to its child link's frame,
 
@@ -29,25 +29,15 @@ from __future__ import annotations
 
 import math
 import struct
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-Vec3 = tuple[float, float, float]
+from arm_model.urdf import Vec3, root_link, urdf_joints
+
 Quat = tuple[float, float, float, float]   # x, y, z, w (geometry_msgs order)
 
-MOVING = ("revolute", "continuous", "prismatic")
 TF_TYPE = "tf2_msgs/msg/TFMessage"
-
-
-def _floats(text: str | None, default: Vec3, what: str) -> Vec3:
-    if text is None:
-        return default
-    values = [float(v) for v in text.split()]
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{what} must be 3 finite numbers (got {text!r})")
-    return (values[0], values[1], values[2])
 
 
 def quat_multiply(a: Quat, b: Quat) -> Quat:
@@ -105,50 +95,11 @@ def _rotate(q: Quat, v: Vec3) -> Vec3:
 
 
 def joint_frames(urdf_text: str, root_frame: str = "world") -> list[JointFrame]:
-    """The URDF's moving joints, parents before children (document order among siblings)."""
-    robot = ET.fromstring(urdf_text)
-    if robot.tag != "robot":
-        raise ValueError(f"not a URDF: the root element is <{robot.tag}>, not <robot>")
-    links = [str(link.get("name")) for link in robot.findall("link")]
-    joints = robot.findall("joint")
-    children = set()
-    for joint in joints:
-        child = joint.find("child")
-        if child is not None:
-            children.add(child.get("link"))
-    roots = [name for name in links if name not in children]
-    if len(roots) != 1:
-        raise ValueError(f"a URDF needs exactly one root link (got {roots})")
-    root = roots[0]
-    out: list[JointFrame] = []
-    frontier = [root]
-    while frontier:
-        link = frontier.pop(0)
-        for joint in joints:
-            parent, child = joint.find("parent"), joint.find("child")
-            if parent is None or child is None or parent.get("link") != link:
-                continue
-            child_name = str(child.get("link"))
-            frontier.append(child_name)
-            kind = str(joint.get("type"))
-            if kind not in MOVING:
-                continue
-            origin = joint.find("origin")
-            name = str(joint.get("name"))
-            xyz = _floats(origin.get("xyz") if origin is not None else None, (0.0, 0.0, 0.0),
-                          f"joint {name} origin xyz")
-            rpy = _floats(origin.get("rpy") if origin is not None else None, (0.0, 0.0, 0.0),
-                          f"joint {name} origin rpy")
-            axis_el = joint.find("axis")
-            axis = _floats(axis_el.get("xyz") if axis_el is not None else None,
-                           (1.0, 0.0, 0.0), f"joint {name} axis")      # URDF default: x
-            norm = math.sqrt(sum(a * a for a in axis))
-            if norm == 0.0:
-                raise ValueError(f"joint {name}: the axis must not be zero")
-            out.append(JointFrame(
-                name, kind, root_frame if link == root else link, child_name, xyz,
-                rpy_quaternion(rpy), (axis[0] / norm, axis[1] / norm, axis[2] / norm)))
-    return out
+    """The URDF's moving joints (``arm_model.urdf``), parents before children."""
+    root = root_link(urdf_text)
+    return [JointFrame(j.name, j.kind, root_frame if j.parent == root else j.parent, j.child,
+                       j.xyz, rpy_quaternion(j.rpy), j.axis)
+            for j in urdf_joints(urdf_text) if j.moving]
 
 
 class TfChain:

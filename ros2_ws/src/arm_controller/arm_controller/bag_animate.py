@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
-import xml.etree.ElementTree as ET
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -83,51 +82,28 @@ class Geometry:
 
 
 def geometry_from_urdf(text: str) -> Geometry:
-    """The revolute chain of a URDF: each link's length is the distance to the next joint's
-    origin (or a fixed tip joint's); a joint with effort limit 0 is passive."""
+    """The revolute chain of a URDF (``arm_model.urdf``): each link's length is the distance to
+    the next joint's origin (or a fixed tip joint's); a joint with effort limit 0 is passive."""
+    from arm_model.urdf import urdf_joints
+
     try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise AnimateError(f"{ROBOT_DESCRIPTION}: the URDF does not parse ({exc})") from exc
-    joints = root.findall("joint")
-    def link_of(joint: ET.Element, tag: str) -> str:
-        element = joint.find(tag)
-        return element.get("link", "") if element is not None else ""
-
-    by_parent = {link_of(j, "parent"): j for j in joints}
-    children = {link_of(j, "child") for j in joints}
-    roots = [p for p in by_parent if p not in children]
-    if len(roots) != 1:
+        chain = urdf_joints(text)
+    except ValueError as exc:
+        raise AnimateError(f"{ROBOT_DESCRIPTION}: {exc}") from exc
+    if len({j.parent for j in chain}) != len(chain):
         raise AnimateError(f"{ROBOT_DESCRIPTION}: the URDF is not a single chain")
-    chain: list[ET.Element] = []
-    link = roots[0]
-    while link in by_parent and len(chain) <= len(joints):
-        joint = by_parent[link]
-        chain.append(joint)
-        link = link_of(joint, "child")
-
-    def offset(joint: ET.Element) -> float:
-        origin = joint.find("origin")
-        xyz = (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()
-        return float(math.hypot(*(float(v) for v in xyz)))
-
-    revolute = [i for i, j in enumerate(chain) if j.get("type") in ("revolute", "continuous")]
+    revolute = [i for i, j in enumerate(chain) if j.kind in ("revolute", "continuous")]
     if not revolute:
         raise AnimateError(f"{ROBOT_DESCRIPTION}: the URDF has no revolute joints")
     names, lengths, passive, signs, limits = [], [], [], [], []
     for pos, i in enumerate(revolute):
         joint = chain[i]
-        names.append(joint.get("name", f"joint{pos + 1}"))
+        names.append(joint.name)
         nxt = chain[i + 1:revolute[pos + 1] + 1] if pos + 1 < len(revolute) else chain[i + 1:]
-        lengths.append(sum(offset(j) for j in nxt))
-        axis = joint.find("axis")
-        axis_xyz = [float(v) for v in (axis.get("xyz", "1 0 0") if axis is not None
-                                       else "1 0 0").split()]
-        signs.append(-1.0 if axis_xyz[1] < 0 else 1.0)
-        limit = joint.find("limit")
-        effort = float(limit.get("effort", "inf")) if limit is not None else math.inf
-        passive.append(effort == 0.0)
-        limits.append(effort if effort > 0 else math.inf)
+        lengths.append(sum(math.hypot(*j.xyz) for j in nxt))
+        signs.append(-1.0 if joint.axis[1] < 0 else 1.0)
+        passive.append(joint.effort == 0.0)
+        limits.append(joint.effort if joint.effort > 0 else math.inf)
     return Geometry(tuple(names), tuple(lengths), tuple(passive), tuple(signs), tuple(limits),
                     f"URDF in {ROBOT_DESCRIPTION}")
 
