@@ -10,7 +10,7 @@ Writing::
         bag.flush()                                       # on disk now (also every second)
 
 ``msg`` may be an rclpy message (serialized by rclpy, then brought to its exact length with
-zero padding, see ``canonical_cdr``), a rosbags message (serialized with
+zero padding, see ``arm_tools.interfaces.canonical_cdr``), a rosbags message (serialized with
 ``arm_tools.interfaces.typestore()``), or CDR bytes (stored as given).
 ``qos`` is an ``rclpy.qos.QoSProfile`` or a list of them (the publishers' offered profiles).
 Each topic is stored with its message definition (``ros2msg``), RIHS01 type hash and offered
@@ -63,6 +63,7 @@ from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 
 from arm_tools import interfaces
 from arm_tools.errors import BagError, UnknownTypeError
+from arm_tools.interfaces import canonical_cdr
 from arm_tools.message_types import get_message, is_message, normalize_type_name
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
@@ -116,22 +117,6 @@ def from_bag_qos(qos: Qos) -> QoSProfile:
         liveliness_lease_duration=_duration(qos.liveliness_lease_duration),
         avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions,
     )
-
-
-def canonical_cdr(raw: bytes, type_name: str) -> bytes:
-    """``raw`` re-encoded by rosbags: exactly the message's length, zero padding.
-
-    Why: on the Jazzy wheels (rmw_fastrtps_cpp) ``rclpy.serialization.serialize_message``
-    returns the *estimated* buffer length, e.g. 60 bytes for a JointState that is 52 bytes on
-    the wire, with uninitialized memory in the padding and the tail; rosbags (and so every
-    reader of the project's bags) rejects such a record ("CDR message size mismatch").
-    """
-    store = interfaces.typestore()
-    msgdef = store.get_msgdef(type_name)
-    little = bool(raw[1])
-    decode = msgdef.deserialize_cdr_le if little else msgdef.deserialize_cdr_be
-    message, _end = decode(raw[4:], 0, msgdef.cls, store)
-    return bytes(store.serialize_cdr(message, type_name, little_endian=little))
 
 
 def _serialize_any(msg: Any, type_name: str) -> bytes:

@@ -177,3 +177,22 @@ def _used_types(types: dict[str, Any]) -> set[str]:
         for _name, desc in fields:
             visit(desc)
     return used
+
+
+def canonical_cdr(raw: bytes, type_name: str) -> bytes:
+    """``raw`` (CDR of ``type_name``) re-encoded by rosbags: exactly the message's length,
+    every padding byte zero. The same message always gives the same bytes.
+
+    Why: on the Jazzy wheels (rmw_fastrtps_cpp) ``rclpy.serialization.serialize_message``
+    returns the *estimated* buffer length, e.g. 60 bytes for a JointState that is 52 bytes on
+    the wire, with stale memory in the alignment padding and the tail: rosbags (and so every
+    reader of the project's bags) rejects such a record ("CDR message size mismatch"), and two
+    processes serialize one message to different bytes. Bags and the nodes' byte templates
+    (``arm_tools.wire``) both go through here.
+    """
+    store = typestore()
+    msgdef = store.get_msgdef(type_name)
+    little = bool(raw[1])
+    decode = msgdef.deserialize_cdr_le if little else msgdef.deserialize_cdr_be
+    message, _end = decode(raw[4:], 0, msgdef.cls, store)
+    return bytes(store.serialize_cdr(message, type_name, little_endian=little))

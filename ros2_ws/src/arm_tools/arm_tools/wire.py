@@ -10,27 +10,27 @@ through ``rclpy.serialization.deserialize_message``, so any valid message is und
 
 The RMW's serializer leaves CDR's alignment padding as it finds it in memory (measured: Fast
 DDS writes stale bytes there), so two processes serialize the same message to different bytes.
-:func:`zero_padding` clears it; every template here is cleared, and so are messages a node
+:func:`zero_padding` re-encodes such bytes canonically (rosbags' serializer, the project's
+bag writer's too); every template here is made that way, and so are messages a node
 serializes itself (``serialize_canonical``). That keeps recorded bags byte-identical between
 runs and lets the decoder's byte comparison work across processes.
 
 Used by ``arm_sim``'s sim_node (states out, commands in) and ``arm_controller``'s swingup
-(states in, commands out, status); it needs rclpy and the message packages only.
+(states in, commands out, status); it needs rclpy, the message packages and rosbags.
 """
 
 from __future__ import annotations
 
-import importlib
-import re
 import struct
 from collections.abc import Sequence
-from functools import cache
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+from arm_tools.interfaces import canonical_cdr
 
 _SENTINEL = 1.2345678901234567e-300
 _SENTINEL_BYTES = struct.pack("<d", _SENTINEL)
@@ -40,88 +40,11 @@ _STAMP_OFFSET = 4
 _MAX_FAST_LENGTH = 64
 
 
-_PRIMITIVE_SIZES = {"boolean": 1, "octet": 1, "byte": 1, "char": 1, "uint8": 1, "int8": 1,
-                    "int16": 2, "uint16": 2, "int32": 4, "uint32": 4, "float": 4,
-                    "int64": 8, "uint64": 8, "double": 8}
-_SEQUENCE = re.compile(r"^sequence<(.+?)(?:, ?\d+)?>$")
-_ARRAY = re.compile(r"^(.+)\[(\d+)\]$")
-
-
-@cache
-def _message_fields(type_name: str) -> tuple[str, ...]:
-    """Field types, in order, of ``pkg/Type`` (rosidl's spelling in nested fields)."""
-    package, _, name = type_name.partition("/")
-    cls = getattr(importlib.import_module(f"{package}.msg"), name.rpartition("/")[2])
-    return tuple(cls.get_fields_and_field_types().values())
-
-
-def _type_name(msg_type: type) -> str:
-    module = msg_type.__module__.split(".")[0]
-    return f"{module}/{msg_type.__name__}"
-
-
-class _Walker:
-    """Walks XCDR1 (little endian; alignment counted from after the 4-byte header), zeroing
-    every padding byte on the way."""
-
-    def __init__(self, buf: bytearray) -> None:
-        self.buf = buf
-        self.pos = 4
-
-    def align(self, n: int) -> None:
-        end = 4 + (self.pos - 4 + n - 1) // n * n
-        self.buf[self.pos:end] = bytes(end - self.pos)
-        self.pos = end
-
-    def count(self) -> int:
-        self.align(4)
-        (value,) = struct.unpack_from("<I", self.buf, self.pos)
-        self.pos += 4
-        return int(value)
-
-    def value(self, field_type: str) -> None:
-        size = _PRIMITIVE_SIZES.get(field_type)
-        if size is not None:
-            self.align(size)
-            self.pos += size
-        elif field_type == "string" or field_type.startswith("string<"):
-            length = self.count()             # includes the terminating NUL
-            self.pos += length
-        elif (match := _SEQUENCE.match(field_type)) is not None:
-            self.elements(match.group(1), self.count())
-        elif (match := _ARRAY.match(field_type)) is not None:
-            self.elements(match.group(1), int(match.group(2)))
-        elif "/" in field_type:
-            for member in _message_fields(field_type):
-                self.value(member)
-        else:
-            raise ValueError(f"zero_padding: field type {field_type!r} is not supported "
-                             f"(wstring and friends are not used by the arm's messages)")
-
-    def elements(self, element_type: str, n: int) -> None:
-        size = _PRIMITIVE_SIZES.get(element_type)
-        if size is None:
-            for _ in range(n):
-                self.value(element_type)
-        elif n:
-            self.align(size)
-            self.pos += size * n
-
-
 def zero_padding(data: bytes, msg_type: type) -> bytes:
-    """``data`` (a serialized ``msg_type``) with every alignment padding byte set to 0 and
-    nothing after the message but the padding to a multiple of 4."""
-    if data[:2] not in (b"\0\x01", b"\0\x03"):   # CDR / PL_CDR little endian
-        raise ValueError(f"zero_padding: not little-endian CDR (header {data[:4].hex()})")
-    buf = bytearray(data)
-    walker = _Walker(buf)
-    for field_type in _message_fields(_type_name(msg_type)):
-        walker.value(field_type)
-    # The wheels' serializer returns its size estimate, which can run past the message (an
-    # empty Float64MultiArray: 20 bytes for 16); cut at the end, padded to 4 like CDR's tail.
-    end = min(len(buf), 4 + (walker.pos - 4 + 3) // 4 * 4)
-    buf[walker.pos:end] = bytes(end - walker.pos)
-    return bytes(buf[:end])
+    """``data`` (a serialized ``msg_type``) in canonical CDR: padding zeroed, exact length
+    (:func:`arm_tools.interfaces.canonical_cdr`)."""
+    package = msg_type.__module__.split(".")[0]
+    return canonical_cdr(bytes(data), f"{package}/msg/{msg_type.__name__}")
 
 
 def serialize_canonical(msg: Any) -> bytes:
