@@ -112,7 +112,8 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return accept_negative_values_everywhere(parser)
 
 
-_signalled: list[int] = []  # signals that arrived outside a verb's spin loop
+# Signals that arrived outside a verb's spin loop (shared with node_main.stop_on_signals).
+from arm_tools.signals import received as _signalled  # noqa: E402
 
 
 def _interrupt(signum: int, _frame: FrameType | None) -> None:

@@ -43,7 +43,7 @@ from contextlib import contextmanager, suppress
 from types import FrameType, TracebackType
 from typing import Any, TypeVar
 
-_early_signal: list[int] = []     # a signal that arrived before run_node took over
+from arm_tools.signals import received as _early_signal  # signals before run_node took over
 
 
 def _early_handler(signum: int, _frame: FrameType | None) -> None:
@@ -131,12 +131,20 @@ class StopRequest:
 
 @contextmanager
 def stop_on_signals() -> Iterator[StopRequest]:
-    """SIGINT and SIGTERM set the returned flag instead of raising; handlers restored after."""
+    """SIGINT and SIGTERM set the returned flag instead of raising; handlers restored after.
+
+    The flag starts set when a signal arrived before (``arm_tools.signals``): raised during an
+    import, its KeyboardInterrupt may have been swallowed."""
     stop = StopRequest()
+    if _early_signal:
+        stop.set(_early_signal[-1])
 
     def handler(signum: int, _frame: FrameType | None) -> None:
         stop.set(signum)
         if stop.interruptible:
+            # Recorded, so that a KeyboardInterrupt swallowed by a callback (numba's compiler
+            # calls back through ctypes while a node is built) is not reported as an error.
+            _early_signal.append(signum)
             raise KeyboardInterrupt
 
     previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
