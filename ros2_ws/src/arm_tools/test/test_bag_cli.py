@@ -160,7 +160,7 @@ def test_play_skips_a_topic_whose_type_is_not_installed(tmp_path: Path, spawn: A
         for i in range(5):
             bag.write("/tf", start + i * 100_000_000, tf_bytes)
             bag.write("/chatter", start + i * 100_000_000, String(data=str(i)))
-    chatter = spawn(armctl("topic", "echo", "/chatter", "--times", "5", "--timeout", "30"))
+    chatter = spawn(armctl("topic", "echo", "/chatter", "std_msgs/msg/String", "--times", "5"))
     play = spawn(armctl("bag", "play", str(bag_dir), "--wait-for-subscribers", "1"))
     code, out, err = chatter.finish(timeout=60)
     assert code == 0, err

@@ -166,8 +166,14 @@ def _play(args: argparse.Namespace) -> int:
         clock_pub = cli.node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers:
             n = args.wait_for_subscribers
-            cli.spin_until(lambda: all(p.get_subscription_count() >= n
-                                       for p in publishers.values()), 5.0)
+            matched = lambda: all(p.get_subscription_count() >= n  # noqa: E731
+                                  for p in publishers.values())
+            if not cli.spin_until(matched, 2.0) and cli.running:
+                print(f"armctl bag play: waiting for {n} subscriber(s) on "
+                      f"{', '.join(sorted(publishers))}", file=sys.stderr, flush=True)
+                cli.spin_until(matched)  # until matched or a signal, as asked
+            if not cli.running:
+                return 0
             # The writer sees the match before the reader has matched it back.
             cli.sleep(0.2)
         cli.sleep(args.delay)
@@ -275,7 +281,7 @@ def register(sub: SubParsers) -> None:
     p.add_argument("--topics", nargs="+", default=None)
     p.add_argument("-d", "--delay", type=float, default=0.0, help="seconds before playing")
     p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
-                   help="wait (<= 5 s) until each topic has N subscribers (armctl extra)")
+                   help="wait (until a signal) until each topic has N subscribers (armctl extra)")
     p.set_defaults(func=_play)
 
     p = verbs.add_parser("recover", help="rescue the messages of an unclosed (crashed) bag")
