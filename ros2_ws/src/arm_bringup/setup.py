@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/urdf", glob("urdf/*.urdf")),
+        ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools", "pyyaml", "arm_sim", "arm_controller", "arm_analysis",
                       "arm_tools"],
@@ -26,7 +27,8 @@ setup(
     entry_points={
         "console_scripts": ["graph_recorder = arm_bringup.recorder_node:main",
                             "graph_container = arm_bringup.compose:main"],
-        "armctl.verbs": ["launch = arm_bringup.launcher:register_launch"],
+        "armctl.verbs": ["launch = arm_bringup.launcher:register_launch",
+                         "view = arm_bringup.view_cli:register_view"],
         "armctl.bag_verbs": ["report = arm_bringup.cli:add_report"],
     },
 )

@@ -24,6 +24,12 @@ setup(
             "episode = arm_controller.cli:register_episode",
             "sweep = arm_controller.cli:register_sweep",
             "plan = arm_controller.plan_cli:register_plan",
+            "benchmark = arm_controller.benchmark_cli:register_benchmark",
+        ],
+        # Controllers by name: a user's installed package adds one with an entry point here.
+        "arm_controller.controllers": [
+            "lai2011 = arm_controller.lai2011:Lai2011Controller",
+            "torque_limited = arm_controller.torque_limited:TorqueLimitedController",
         ],
         "armctl.bag_verbs": ["animate = arm_controller.bag_animate:add_animate"],
         "armctl.reproducers": [
