@@ -43,7 +43,11 @@ def _number(value: Any, name: str) -> float:
             raise ParameterError(f"{name} must be a number (got {value!r})") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"{name} must be a number (got {value!r})")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:   # an integer beyond the float range
+        raise ParameterError(f"{name} must be finite (got an integer of "
+                             f"{len(str(abs(value)))} digits)") from None
     if not math.isfinite(number):
         raise ParameterError(f"{name} must be finite (got {value!r})")
     return number
@@ -80,7 +84,7 @@ class FlexibleLink:
     def from_mapping(cls, data: Mapping[str, Any], where: str) -> FlexibleLink:
         known = {"youngs_modulus", "area_moment", "linear_density", "modes", "width",
                  "thickness", "material_density"}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(set(data) - known, key=str)   # YAML keys may be numbers too
         if unknown:
             raise ParameterError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(known)}")
         if "youngs_modulus" not in data:
@@ -125,7 +129,7 @@ class Link:
         if not isinstance(data, Mapping):
             raise ParameterError(f"{where} must be a mapping with mass, length, com, inertia")
         known = {"mass", "length", "com", "inertia", "flexible"}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(set(data) - known, key=str)
         if unknown:
             raise ParameterError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(known)}")
         for key in ("mass", "length", "com", "inertia"):
@@ -249,6 +253,9 @@ class ArmParameters:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise ParameterError(f"model file {str(path)!r} is not valid YAML: {exc}") from exc
+        except RecursionError:   # PyYAML's parser recurses once per nesting level
+            raise ParameterError(f"model file {str(path)!r} is not valid model YAML: nested "
+                                 "too deeply") from None
         return cls.from_mapping(data, default_name=path.stem)
 
     def to_mapping(self) -> dict[str, Any]:
@@ -306,4 +313,8 @@ def _limit(value: Any, name: str) -> float:
         return math.inf
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"{name} must be a number (got {value!r})")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:   # an integer beyond the float range
+        raise ParameterError(f"{name} must be a number >= 0 or .inf (got an integer of "
+                             f"{len(str(abs(value)))} digits)") from None
