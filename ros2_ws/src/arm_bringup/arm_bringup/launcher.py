@@ -9,6 +9,12 @@ range. The run ends when the recorder stops (balance held for ``--hold`` s or
 ``max_sim_time``), when ``--timeout`` s of wall time pass, on Ctrl-C, or when a node dies;
 then ``OUT/summary.json`` (``armctl episode``'s bag keys) and PNG plots are made from the bag.
 Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad arguments.
+
+``--view [--view-port P]`` also starts ``armctl view`` (:mod:`arm_bringup.live_view`, the
+Foxglove WebSocket server on 127.0.0.1:P, log ``OUT/logs/view.log``) as one more process of
+the group, with the sim's model and torque limits. In lockstep the sim then waits for one more
+``/joint_states`` subscriber before t = 0, so the view cannot stand in for the recorder or the
+controller (the bag still starts at t = 0).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,6 +39,7 @@ from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
 from arm_bringup.report import HEADLINE, report
 
 CONTAINER = "graph_container"   # arm_bringup.compose
+VIEW = "view"                    # armctl view, with --view
 
 
 def _overrides(items: list[str] | None, graph: tuple[NodeSpec, ...]) -> dict[str, list[str]]:
@@ -67,8 +75,19 @@ def _sim_factor(log: Path, fallback: float) -> float:
     return float(found[-1]) if found else fallback
 
 
+def view_command(port: int, sim: dict[str, Any]) -> list[str]:
+    """``armctl view`` for the graph: the sim's model (energy) and torque limits (commands)."""
+    argv = [sys.executable, "-m", "arm_tools.cli", "view", "--port", str(port),
+            "--model", str(sim.get("model", "lai2011_table1"))]
+    limits = sim.get("torque_limits") or None
+    if limits:
+        argv += ["--torque-limit", ",".join(str(float(v)) for v in limits)]
+    return argv
+
+
 def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
-              sets: list[str] | None = None, plots: bool = True, compose: bool = False) -> int:
+              sets: list[str] | None = None, plots: bool = True, compose: bool = False,
+              view_port: int | None = None) -> int:
     if package != PACKAGE or graph_name not in GRAPHS:
         raise ValueError(f"no graph {graph_name!r} in package {package!r}; known: "
                          f"{[f'{PACKAGE} {g}' for g in GRAPHS]}")
@@ -76,6 +95,9 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         raise ValueError(f"--timeout must be > 0 s (got {timeout_s})")
     if hold_s is not None and not (hold_s >= 0):
         raise ValueError(f"--hold must be >= 0 s (got {hold_s})")
+    if view_port is not None and not (0 <= view_port <= 65535):
+        raise ValueError(f"--view-port must be in 0..65535 (got {view_port}; 0 picks a free "
+                         f"port, named in logs/view.log)")
     graph = GRAPHS[graph_name]
     out = Path(out)
     bag_dir = out / "bag"
@@ -88,6 +110,11 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
     if hold_s is not None:
         extra[recorder.name].append(f"hold_s:={hold_s}")
+    if view_port is not None:
+        sim0 = _node_params(params, "sim_node", extra.get("sim_node", []))
+        if sim0.get("lockstep"):
+            waited = int(sim0.get("start_subscribers", 1))
+            extra.setdefault("sim_node", []).append(f"start_subscribers:={waited + 1}")
     env = local_discovery(os.environ)   # LOCALHOST unless the user chose a range
     env.setdefault("PYTHONUNBUFFERED", "1")
 
@@ -121,6 +148,13 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
                                      *[a for p in extra.get(spec.name, []) for a in ("-p", p)]])
                 popens[spec.name] = group.start(spec.name, argv, stdout=log, stderr=log)
             names = [s.name for s in graph]
+        if view_port is not None:
+            log = open(out / "logs" / f"{VIEW}.log", "w")  # noqa: SIM115 - closed below
+            logs.append(log)
+            sim_now = _node_params(params, "sim_node", extra.get("sim_node", []))
+            popens[VIEW] = group.start(VIEW, view_command(view_port, sim_now), stdout=log,
+                                       stderr=log)
+            names.append(VIEW)
         print(f"armctl launch: started {names} (logs in {out / 'logs'})", flush=True)
         ender = CONTAINER if compose else recorder.name
         try:
@@ -194,9 +228,19 @@ def register_launch(sub: Any) -> None:
     parser.add_argument("--compose", action="store_true",
                         help="all nodes in one process on one executor (graph_container): "
                         "several times faster in lockstep; one log, logs/graph_container.log")
+    parser.add_argument("--view", action="store_true",
+                        help="also run `armctl view` (Foxglove WebSocket on 127.0.0.1; "
+                        "log logs/view.log)")
+    parser.add_argument("--view-port", type=int, default=None,
+                        help="the view's port (implies --view; default 8765, 0 = a free one)")
 
     def run(args: argparse.Namespace) -> int:
+        from arm_bringup.view_cli import DEFAULT_PORT
+
+        port = (args.view_port if args.view_port is not None
+                else DEFAULT_PORT if args.view else None)
         return run_graph(args.package, args.graph, args.out, args.timeout, args.hold,
-                         args.sets, plots=not args.no_plots, compose=args.compose)
+                         args.sets, plots=not args.no_plots, compose=args.compose,
+                         view_port=port)
 
     parser.set_defaults(func=run)
