@@ -135,8 +135,20 @@ def _sweep(args: argparse.Namespace) -> int:
     grid = SweepGrid.from_args(args.grid, args.q1, args.q3, args.points)
     run_sweep_cli(model, args.controller, params, limits, plant, grid,
                   EpisodeConfig(duration=args.duration, dt=args.dt, control_dt=args.control_dt),
-                  args.out, chunk=args.chunk, progress=not args.no_progress)
+                  args.out, chunk=args.chunk, progress=not args.no_progress,
+                  executor=args.executor, scheduler=args.scheduler, workers=args.workers)
     return 0
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--executor``, ``--scheduler``, ``--workers`` (arm_controller.executors)."""
+    parser.add_argument("--executor", default="local",
+                        help="local (this process) or dask (a LocalCluster on this machine's "
+                        "cores bound to 127.0.0.1, or --scheduler's cluster); default local")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
+                        help="a running Dask scheduler (with --executor dask)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="LocalCluster worker processes (default one per core)")
 
 
 def register_sweep(sub: SubParsers) -> None:
@@ -148,7 +160,9 @@ def register_sweep(sub: SubParsers) -> None:
                         help="points per axis for both axes (overrides --q1/--q3)")
     parser.add_argument("--q1", type=int, default=20, help="points on the first axis")
     parser.add_argument("--q3", type=int, default=20, help="points on the second axis")
-    parser.add_argument("--chunk", type=int, default=4096,
-                        help="trajectories simulated at once (default 4096)")
+    parser.add_argument("--chunk-size", "--chunk", dest="chunk", type=int, default=4096,
+                        help="trajectories per chunk: one vectorized batch, the unit of work "
+                        "of an executor; noisy results depend on it (default 4096)")
+    add_executor_options(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=_sweep)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -29,7 +30,14 @@ from arm_model import ArmModel, fast3, rk4_step
 from numpy.typing import NDArray
 
 from .base import Array, BatchLaw, LoopBatchLaw, make_batch_law
-from .episode import EpisodeConfig, EpisodeError, PlantOptions, plant_model, write_json
+from .episode import (
+    EpisodeConfig,
+    EpisodeError,
+    PlantOptions,
+    check_friction_step,
+    plant_model,
+    write_json,
+)
 from .regions import RegionParameters, in_balance_region, wrap
 
 _DIVERGED = 1e6
@@ -72,7 +80,16 @@ class SweepGrid:
 
 @dataclass
 class BatchResult:
-    """Per-trajectory metrics of a batch run (arrays of leading size B)."""
+    """Per-trajectory metrics of a batch run (arrays of leading size B).
+
+    The double_pendulum leaderboard metrics (``arm_controller.benchmark.metrics`` has the
+    definitions on recorded trajectories; these are the same sums accumulated online over the
+    K + 1 control samples, with the controller's command u and the true state x):
+    ``swingup_time`` the start of the last stretch with the tip above 0.9 of the arm's reach
+    (the duration if the last sample is below), ``energy`` sum |dq_j u_j| over the active
+    joints, ``integ_tau`` sum |u| dt, ``tau_cost`` sum u^T u dt, ``tau_smoothness`` sum over
+    the active joints of std(diff u_j), ``velocity_cost`` sum dq^T dq dt.
+    """
 
     x0: Array
     balanced: NDArray[np.bool_]
@@ -89,29 +106,139 @@ class BatchResult:
     transition_count: NDArray[np.int64]
     vectorized: bool
     wall_time: float
+    held_balanced: NDArray[np.bool_]    # balanced at every control sample of the last `hold` s
+    swingup_time: Array
+    energy: Array
+    integ_tau: Array
+    tau_cost: Array
+    tau_smoothness: Array
+    velocity_cost: Array
+
+
+class _RowPlants:
+    """Per-trajectory plant arrays for ``simulate_batch`` (one PlantOptions per row, or one
+    shared by all rows)."""
+
+    def __init__(self, model: ArmModel, plant: PlantOptions | Sequence[PlantOptions],
+                 batch: int, config: EpisodeConfig) -> None:
+        n = model.n
+        m = len(model.active_index)
+        self.shared = isinstance(plant, PlantOptions)
+        plants = [plant] * batch if isinstance(plant, PlantOptions) else list(plant)
+        if len(plants) != batch:
+            raise EpisodeError(f"plant: one PlantOptions per trajectory ({batch}) or one for "
+                               f"all (got {len(plants)})")
+        for p in plants:
+            p.validate(m, n)
+        self.plants = plants
+        first = plants[0]
+        # One plant model per distinct (scale, settings, damping); rows point at them.
+        keys = [(p.scale, p.settings, p.damping) for p in plants]
+        distinct = list(dict.fromkeys(keys))
+        self.models = [plant_model(model, plants[keys.index(key)]) for key in distinct]
+        self.model_of_row = np.array([distinct.index(key) for key in keys])
+        for p, index in zip(plants, self.model_of_row.tolist(), strict=True):
+            check_friction_step(self.models[index], p, config.dt)
+        self.limits = np.array([p.limit_array(m) for p in plants])
+        self.coulomb = np.array([p.coulomb_row(n) for p in plants])
+        any_coulomb = any(p.has_coulomb for p in plants)
+        if any_coulomb and n != 3:
+            raise EpisodeError(f"coulomb friction needs the 3-link plant (model has {n} links)")
+        # The shared single-model path is the one sweeps have always used (bitwise).
+        self.rows_kernel = n == 3 and (len(self.models) > 1 or any_coulomb)
+        if self.rows_kernel:
+            table = np.array([tuple(fast3.Coefficients3.from_model(mm)) for mm in self.models])
+            self.coefficients = table[self.model_of_row]
+        self.sigma = np.array([p.noise_sigma(n) for p in plants])
+        self.torque_sigma = np.array([p.torque_noise for p in plants])
+        self.lag = np.array([p.motor_lag for p in plants])
+        self.delay = np.array([p.delay_steps for p in plants], dtype=np.int64)
+        pulses = [(row, *pulse) for row, p in enumerate(plants) for pulse in p.perturbations]
+        self.pulses = np.array(pulses, dtype=float).reshape(-1, 5)
+        self.seed = first.seed
+        self._meas_rngs = [np.random.default_rng(p.seed) for p in plants]
+        self._torque_rngs = [p.torque_noise_rng() for p in plants]
+        self._block: dict[str, tuple[int, Array]] = {}
+        self.rng = np.random.default_rng(first.seed)
+        self._meas_rows = np.flatnonzero(np.any(self.sigma > 0, axis=1))
+        self._torque_rows = np.flatnonzero(self.torque_sigma > 0)
+
+    def _draw(self, kind: str, k: int, rows: NDArray[np.int64], width: int) -> Array:
+        """Per-row noise streams drawn in blocks of 1000 control steps, so that row i sees
+        the same draws as a single episode with its seed."""
+        start, block = self._block.get(kind, (-1, np.empty(0)))
+        if start < 0 or k >= start + 1000:
+            rngs = self._meas_rngs if kind == "meas" else self._torque_rngs
+            start = k - k % 1000
+            block = np.stack([rngs[i].normal(size=(1000, width)) for i in rows.tolist()])
+            self._block[kind] = (start, block)
+        return block[:, k - start]
+
+    def measurement_noise(self, k: int, shape: tuple[int, int]) -> Array | None:
+        rows = self._meas_rows
+        if rows.size == 0:
+            return None
+        if self.shared:       # one stream for the whole batch (the sweep's behaviour)
+            return self.rng.normal(size=shape) * self.sigma
+        out = np.zeros(shape)
+        out[rows] = self._draw("meas", k, rows, shape[1]) * self.sigma[rows]
+        return out
+
+    def torque_noise(self, k: int, shape: tuple[int, int]) -> Array | None:
+        rows = self._torque_rows
+        if rows.size == 0:
+            return None
+        if self.shared:
+            return self.rng.normal(size=shape) * self.torque_sigma[:, None]
+        out = np.zeros(shape)
+        out[rows] = self._draw("torque", k, rows, shape[1]) * self.torque_sigma[rows, None]
+        return out
+
+    def perturbation(self, t: float, tau: Array) -> None:
+        """Add the external pulses at time t to tau (B, N) in place."""
+        if self.pulses.size == 0:
+            return
+        z = (t - self.pulses[:, 2]) / self.pulses[:, 3]
+        live = np.abs(z) < 8.0
+        if np.any(live):
+            rows = self.pulses[live, 0].astype(np.int64)
+            joints = self.pulses[live, 1].astype(np.int64) - 1
+            np.add.at(tau, (rows, joints), self.pulses[live, 4] * np.exp(-0.5 * z[live] ** 2))
 
 
 def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeConfig,
-                   plant: PlantOptions | None = None, progress: Any = None) -> BatchResult:
+                   plant: PlantOptions | Sequence[PlantOptions] | None = None,
+                   progress: Any = None, hold: float = 0.0) -> BatchResult:
     """Closed loop for every row of x0 (B, 2N) at once. ``progress(n_steps)`` is called every
-    100 control steps when given."""
+    100 control steps when given.
+
+    ``plant`` is one PlantOptions for all rows, or one per row (then every row has its own
+    plant parameters, friction, noise streams, motor lag, delay and perturbations, and a
+    noisy row draws the same noise as ``episode.simulate`` with its seed). ``hold`` (s): the
+    result's ``held_balanced`` requires the balanced criterion at every control sample of the
+    last ``hold`` seconds (0 = the final sample only, as ``balanced``).
+    """
     plant = plant or PlantOptions()
     n = model.n
     active = np.asarray(model.active_index)
     m = active.size
-    plant.validate(m)
     substeps, control_dt, steps = config.timing()
     x = np.array(x0, dtype=float, copy=True)
     if x.ndim != 2 or x.shape[1] != 2 * n or not np.all(np.isfinite(x)):
         raise EpisodeError(f"x0 must be a finite (B, {2 * n}) array (got shape {x.shape})")
+    if not (math.isfinite(hold) and 0 <= hold <= config.duration):
+        raise EpisodeError(f"hold must be in [0, duration={config.duration}] s (got {hold})")
     batch = x.shape[0]
-    sim_model = plant_model(model, plant)
-    limits = plant.limit_array(m)
-    rng = np.random.default_rng(plant.seed)
-    sigma = plant.noise_sigma(n)
-    noisy = bool(np.any(sigma > 0))
-    delay = plant.delay_steps
-    pending = [np.zeros((batch, m)) for _ in range(delay)]
+    rows = _RowPlants(model, plant, batch, config)
+    sim_model = rows.models[0]
+    limits = rows.limits
+    max_delay = int(rows.delay.max()) if batch else 0
+    # Ring of the last max_delay + 1 commands; zero torque before the first one arrives.
+    ring = np.zeros((max_delay + 1, batch, m))
+    row_index = np.arange(batch)
+    lag_rows = (rows.lag != 1.0)[:, None]
+    lagged = bool(np.any(lag_rows))
+    u_prev = np.zeros((batch, m))
     # 3 links: the compiled batch kernel (numpy binding of the same equations without numba)
     chain3 = fast3.Coefficients3.from_model(sim_model) if n == 3 else None
     law.reset(batch)
@@ -120,14 +247,53 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     integral = np.zeros((batch, m))
     diverged = np.zeros(batch, dtype=bool)
     tau = np.zeros((batch, n))
+    # leaderboard metrics, accumulated online (BatchResult docstring)
+    lengths = np.array([link.length for link in model.params.links])
+    reach = 0.9 * float(lengths.sum())
+    up_since = np.full(batch, np.nan)
+    energy = np.zeros(batch)
+    integ_tau = np.zeros(batch)
+    tau_cost = np.zeros(batch)
+    velocity_cost = np.zeros(batch)
+    diff_count = 0
+    diff_mean = np.zeros((batch, m))
+    diff_m2 = np.zeros((batch, m))
+    last_command = np.zeros((batch, m))
+    hold_from = steps - math.floor(hold / control_dt + 1e-9)
+    held = np.ones(batch, dtype=bool)
+    region = RegionParameters()
     start = time.perf_counter()
     for k in range(steps + 1):
         t = k * control_dt
-        meas = x + rng.normal(size=x.shape) * sigma if noisy else x
+        noise = rows.measurement_noise(k, x.shape)
+        meas = x + noise if noise is not None else x
         command = law.compute(t, meas[:, :n], meas[:, n:])
-        if delay:
-            pending.append(command)
-            command = pending.pop(0)
+        q, dq = x[:, :n], x[:, n:]
+        # metrics on the command and the true state
+        tip = np.cos(np.cumsum(q, axis=1)) @ lengths
+        up = tip > reach
+        up_since = np.where(up, np.where(np.isnan(up_since), t, up_since), np.nan)
+        if k > 0:
+            d = command - last_command
+            diff_count += 1
+            delta = d - diff_mean
+            diff_mean += delta / diff_count
+            diff_m2 += delta * (d - diff_mean)
+        last_command = np.array(command, dtype=float)
+        if n == 3 and k >= hold_from:
+            err = np.asarray(model.energy(q, dq) - model.upright_energy, dtype=np.float64)
+            held &= law.mode_of("balance") & in_balance_region(q, err, region)
+        if max_delay:
+            ring[k % (max_delay + 1)] = command
+            command = ring[(k - rows.delay) % (max_delay + 1), row_index]
+            command = np.where((rows.delay <= k)[:, None], command, 0.0)
+        if lagged:      # rows with k = 1 keep the command exactly
+            u_prev = np.where(lag_rows, u_prev + rows.lag[:, None] * (command - u_prev),
+                              command)
+            command = u_prev
+        tnoise = rows.torque_noise(k, (batch, m))
+        if tnoise is not None:
+            command = command + tnoise
         applied = np.clip(command, -limits, limits)
         applied[diverged] = 0.0
         # Same sample set as the episode's bag summary: K + 1 samples, the last has no width.
@@ -136,13 +302,22 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         if k == steps:
             break
         integral += applied * applied * control_dt
+        integ_tau += np.abs(last_command).sum(axis=1) * control_dt
+        tau_cost += (last_command * last_command).sum(axis=1) * control_dt
+        velocity_cost += (dq * dq).sum(axis=1) * control_dt
         tau[:, active] = applied
+        rows.perturbation(t, tau)
         previous = x
-        if chain3 is not None:
+        if rows.rows_kernel:
+            x = fast3.rollout_rows(rows.coefficients, rows.coulomb, x, tau, config.dt, substeps)
+        elif chain3 is not None:
             x = fast3.rollout(chain3, x, tau, config.dt, substeps)
         else:
             for _ in range(substeps):
                 x = rk4_step(sim_model, x, tau, config.dt)
+        if rows.pulses.size:
+            tau[:] = 0.0        # the pulses were added on top of the scattered torques
+        energy += np.abs((x[:, active] - previous[:, active]) * last_command).sum(axis=1)
         bad = ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGED), axis=1)
         if np.any(bad | diverged):
             diverged |= bad
@@ -158,6 +333,8 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     nan = np.full(batch, np.nan)
     last_balance = law.entered_last.get("balance", nan)
     names = np.array([law.mode_names[i] if i >= 0 else "" for i in law.modes.tolist()])
+    smooth = (np.sqrt(diff_m2 / diff_count).sum(axis=1) if diff_count
+              else np.zeros(batch))
     return BatchResult(
         x0=np.asarray(x0, dtype=float), balanced=balanced,
         time_to_balance=np.where(balanced, last_balance, np.nan),
@@ -167,27 +344,71 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         integral_tau_squared=integral,
         final_state=np.concatenate([wrap(q), dq], axis=1), final_energy_error=err,
         final_mode=names, diverged=diverged, transition_count=law.transition_count.copy(),
-        vectorized=not isinstance(law, LoopBatchLaw), wall_time=wall)
+        vectorized=not isinstance(law, LoopBatchLaw), wall_time=wall,
+        held_balanced=held & balanced, swingup_time=np.where(np.isnan(up_since),
+                                                             steps * control_dt, up_since),
+        energy=energy, integ_tau=integ_tau, tau_cost=tau_cost, tau_smoothness=smooth,
+        velocity_cost=velocity_cost)
+
+
+@dataclass(frozen=True)
+class SweepChunk:
+    """One unit of sweep work: a slice of the initial states and everything to simulate it
+    (picklable, so a Dask worker can run it)."""
+
+    model: ArmModel
+    controller: str
+    params: Mapping[str, Any]
+    limits: tuple[float, ...] | None
+    plant: PlantOptions
+    x0: Array
+    config: EpisodeConfig
+
+
+def simulate_chunk(chunk: SweepChunk, progress: Any = None) -> BatchResult:
+    """One ``simulate_batch`` call on the chunk's rows (the vectorized law stays the inner
+    loop). Top level so Dask workers import it by name."""
+    law = make_batch_law(chunk.controller, chunk.model, chunk.x0.shape[0], chunk.params,
+                         chunk.limits)
+    return simulate_batch(chunk.model, law, chunk.x0, chunk.config, chunk.plant, progress)
 
 
 def run_sweep(model: ArmModel, controller: str, params: Mapping[str, Any],
               limits: Sequence[float] | None, plant: PlantOptions, x0: Array,
               config: EpisodeConfig, chunk: int = 4096,
-              progress: bool = True) -> BatchResult:
-    """Simulate all rows of x0 in chunks of ``chunk`` trajectories (with a tqdm bar)."""
-    from tqdm import tqdm
+              progress: bool = True, executor: str = "local", scheduler: str | None = None,
+              workers: int | None = None) -> BatchResult:
+    """Simulate all rows of x0 in chunks of ``chunk`` trajectories (with a tqdm bar).
 
-    if chunk < 1:
-        raise EpisodeError(f"chunk must be >= 1 (got {chunk})")
+    ``executor="local"`` runs the chunks here, one after the other; ``"dask"`` sends them to
+    a LocalCluster or to ``scheduler`` (:mod:`arm_controller.executors`). The results are
+    the same for the same ``chunk``: every chunk is one ``simulate_batch`` call and draws its
+    noise from ``plant.seed``, so noisy sweeps depend on the chunk size, not the executor.
+    """
+    from .executors import default_workers, run_chunks, validate
+
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise EpisodeError(f"chunk must be an integer >= 1 (got {chunk!r})")
+    validate(executor, scheduler, workers)
     _, _, steps = config.timing()
-    parts: list[BatchResult] = []
-    starts = list(range(0, x0.shape[0], chunk))
-    with tqdm(total=steps * len(starts), unit="step", disable=not progress,
-              desc=f"sweep {controller} B={x0.shape[0]}") as bar:
-        for s in starts:
-            rows = x0[s:s + chunk]
-            law = make_batch_law(controller, model, rows.shape[0], params, limits)
-            parts.append(simulate_batch(model, law, rows, config, plant, bar.update))
+    limits_tuple = None if limits is None else tuple(float(v) for v in limits)
+    chunks = [SweepChunk(model, controller, dict(params), limits_tuple, plant, x0[s:s + chunk],
+                         config) for s in range(0, x0.shape[0], chunk)]
+    desc = f"sweep {controller} B={x0.shape[0]}"
+    if executor == "local":
+        # In process: the bar counts control steps (finer than chunks).
+        from tqdm import tqdm
+
+        with tqdm(total=steps * len(chunks), unit="step", disable=not progress,
+                  desc=desc) as bar:
+            parts = [simulate_chunk(c, bar.update) for c in chunks]
+    else:
+        if scheduler is None and len(chunks) < default_workers(workers):
+            print(f"note: {len(chunks)} chunk(s) of <= {chunk} for "
+                  f"{default_workers(workers)} workers; a smaller --chunk-size uses them all",
+                  file=sys.stderr)
+        parts = run_chunks(simulate_chunk, chunks, executor, scheduler, workers, progress,
+                           f"{desc} chunks={len(chunks)}")
     return _concatenate(parts)
 
 
@@ -267,13 +488,21 @@ def plot_success_map(path: Path, grid: SweepGrid, result: BatchResult, title: st
 def run_sweep_cli(model: ArmModel, controller: str, params: Mapping[str, Any],
                   limits: Sequence[float] | None, plant: PlantOptions, grid: SweepGrid,
                   config: EpisodeConfig, out_dir: Path, chunk: int = 4096,
-                  progress: bool = True) -> dict[str, Any]:
+                  progress: bool = True, executor: str = "local",
+                  scheduler: str | None = None, workers: int | None = None) -> dict[str, Any]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     x0 = grid.states()
-    result = run_sweep(model, controller, params, limits, plant, x0, config, chunk, progress)
+    start = time.perf_counter()
+    result = run_sweep(model, controller, params, limits, plant, x0, config, chunk, progress,
+                       executor, scheduler, workers)
+    elapsed = time.perf_counter() - start
     summary = sweep_summary(result)
     summary.update({
+        # wall_time_s sums the chunks' simulation times; elapsed_s is the whole run (with
+        # the cluster's start-up), what a user waits for
+        "elapsed_s": elapsed, "executor": executor, "scheduler": scheduler,
+        "workers": workers, "chunk_size": chunk,
         "controller": controller, "parameters": dict(params),
         "torque_limits": None if limits is None else list(limits), "model": model.params.name,
         "plant": {**asdict(plant), "settings": dict(plant.settings)},
