@@ -30,7 +30,7 @@ from __future__ import annotations
 import functools
 import math
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -224,6 +224,81 @@ _rollout_parallel = parallel_kernel(_rollout)
 PARALLEL_MIN_BATCH = 64
 
 
+# -- Coulomb friction (a plant option: the controllers' models have none) ------------------
+# Generalized friction torque tau_f,j = -f_cj tanh(dq_j / eps) per joint (relative joint
+# rates, as the viscous term f_j dq_j): sign(dq) regularized so that RK4 sees a smooth right-
+# hand side. The slope f_c / eps at dq = 0 is a stiffness: callers keep dt * f_c / eps *
+# lambda_max(M^-1) inside RK4's stability interval (arm_controller.episode checks it).
+tanh = math.tanh
+
+
+@kernel
+def coulomb_accelerations(c: Coeffs, cc: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: Num,
+                          v3: Num, t1: Num, t2: Num, t3: Num) -> tuple[Num, Num, Num]:
+    """:func:`accelerations` with the regularized Coulomb torques added to the joint torques;
+    ``cc = (f_c1, f_c2, f_c3, 1 / eps)``."""
+    k1, k2, k3, inv_eps = cc
+    return accelerations(c, q1, q2, q3, v1, v2, v3, t1 - k1 * tanh(v1 * inv_eps),
+                         t2 - k2 * tanh(v2 * inv_eps), t3 - k3 * tanh(v3 * inv_eps))
+
+
+@kernel
+def rk4_coulomb(c: Coeffs, cc: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: Num, v3: Num,
+                t1: Num, t2: Num, t3: Num, dt: float) -> tuple[Num, Num, Num, Num, Num, Num]:
+    """:func:`rk4` of :func:`coulomb_accelerations` (friction re-evaluated at every stage)."""
+    h = 0.5 * dt
+    k1a, k1b, k1c = coulomb_accelerations(c, cc, q1, q2, q3, v1, v2, v3, t1, t2, t3)
+    m1 = v1 + h * k1a
+    m2 = v2 + h * k1b
+    m3 = v3 + h * k1c
+    k2a, k2b, k2c = coulomb_accelerations(c, cc, q1 + h * v1, q2 + h * v2, q3 + h * v3, m1,
+                                          m2, m3, t1, t2, t3)
+    n1 = v1 + h * k2a
+    n2 = v2 + h * k2b
+    n3 = v3 + h * k2c
+    k3a, k3b, k3c = coulomb_accelerations(c, cc, q1 + h * m1, q2 + h * m2, q3 + h * m3, n1,
+                                          n2, n3, t1, t2, t3)
+    o1 = v1 + dt * k3a
+    o2 = v2 + dt * k3b
+    o3 = v3 + dt * k3c
+    k4a, k4b, k4c = coulomb_accelerations(c, cc, q1 + dt * n1, q2 + dt * n2, q3 + dt * n3, o1,
+                                          o2, o3, t1, t2, t3)
+    s = dt / 6.0
+    return (q1 + s * (v1 + 2.0 * (m1 + n1) + o1), q2 + s * (v2 + 2.0 * (m2 + n2) + o2),
+            q3 + s * (v3 + 2.0 * (m3 + n3) + o3), v1 + s * (k1a + 2.0 * (k2a + k3a) + k4a),
+            v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
+
+
+def _rollout_rows(cs: Array, ccs: Array, x: Array, tau: Array, dt: float, steps: int,
+                  out: Array) -> None:
+    """:func:`_rollout` with one coefficient row per trajectory: cs (B, 12) (the fields of
+    :class:`Coefficients3`), ccs (B, 4) Coulomb rows (f_c1, f_c2, f_c3, 1 / eps); rows without
+    Coulomb friction take the plain :func:`rk4` (the same arithmetic as :func:`rollout`)."""
+    for b in prange(x.shape[0]):
+        c = (cs[b, 0], cs[b, 1], cs[b, 2], cs[b, 3], cs[b, 4], cs[b, 5], cs[b, 6], cs[b, 7],
+             cs[b, 8], cs[b, 9], cs[b, 10], cs[b, 11])
+        cc = (ccs[b, 0], ccs[b, 1], ccs[b, 2], ccs[b, 3])
+        coulomb = cc[0] != 0.0 or cc[1] != 0.0 or cc[2] != 0.0
+        q1, q2, q3, v1, v2, v3 = x[b, 0], x[b, 1], x[b, 2], x[b, 3], x[b, 4], x[b, 5]
+        t1, t2, t3 = tau[b, 0], tau[b, 1], tau[b, 2]
+        for _ in range(steps):
+            if coulomb:
+                q1, q2, q3, v1, v2, v3 = rk4_coulomb(c, cc, q1, q2, q3, v1, v2, v3, t1, t2, t3,
+                                                     dt)
+            else:
+                q1, q2, q3, v1, v2, v3 = rk4(c, q1, q2, q3, v1, v2, v3, t1, t2, t3, dt)
+        out[b, 0] = q1
+        out[b, 1] = q2
+        out[b, 2] = q3
+        out[b, 3] = v1
+        out[b, 4] = v2
+        out[b, 5] = v3
+
+
+_rollout_rows_serial = kernel(_rollout_rows)
+_rollout_rows_parallel = parallel_kernel(_rollout_rows)
+
+
 # -- bindings ------------------------------------------------------------------------------
 def _bind(fn: Callable[..., Any], cos: Trig, sin: Trig, **calls: Callable[..., Any]
           ) -> Callable[..., Any]:
@@ -240,11 +315,20 @@ def _bind(fn: Callable[..., Any], cos: Trig, sin: Trig, **calls: Callable[..., A
 _NUMPY = {"accelerations": _bind(accelerations, np.cos, np.sin),
           "lai_terms": _bind(lai_terms, np.cos, np.sin)}
 _NUMPY["rk4"] = _bind(rk4, np.cos, np.sin, accelerations=_NUMPY["accelerations"])
+_NUMPY["coulomb_accelerations"] = _bind(coulomb_accelerations, np.cos, np.sin, tanh=np.tanh,
+                                        accelerations=_NUMPY["accelerations"])
+_NUMPY["rk4_coulomb"] = _bind(rk4_coulomb, np.cos, np.sin, tanh=np.tanh,
+                              coulomb_accelerations=_NUMPY["coulomb_accelerations"])
 _PYTHON = {"accelerations": _bind(accelerations, math.cos, math.sin),
            "lai_terms": _bind(lai_terms, math.cos, math.sin)}
 _PYTHON["rk4"] = _bind(rk4, math.cos, math.sin, accelerations=_PYTHON["accelerations"])
-_COMPILED: dict[str, Callable[..., Any]] = {"accelerations": accelerations,
-                                            "lai_terms": lai_terms, "rk4": rk4}
+_PYTHON["coulomb_accelerations"] = _bind(coulomb_accelerations, math.cos, math.sin,
+                                         accelerations=_PYTHON["accelerations"])
+_PYTHON["rk4_coulomb"] = _bind(rk4_coulomb, math.cos, math.sin,
+                               coulomb_accelerations=_PYTHON["coulomb_accelerations"])
+_COMPILED: dict[str, Callable[..., Any]] = {
+    "accelerations": accelerations, "lai_terms": lai_terms, "rk4": rk4,
+    "coulomb_accelerations": coulomb_accelerations, "rk4_coulomb": rk4_coulomb}
 #: True when the float kernels and :func:`rollout` run compiled (numba)
 COMPILED = _jit.ENABLED
 
@@ -282,6 +366,38 @@ def make_rk4(co: Coefficients3, cos: Trig = math.cos,
     (:func:`rk4`) bound to ``co``. Floats by default (compiled when numba is there); pass
     ``np.cos, np.sin`` for (B,) arrays (identical arithmetic, so all agree to rounding)."""
     return functools.partial(_kernel_for("rk4", cos, sin), tuple(co))
+
+
+def make_rk4_coulomb(co: Coefficients3, coulomb: Sequence[float], epsilon: float
+                     ) -> Callable[..., tuple[Num, Num, Num, Num, Num, Num]]:
+    """:func:`make_rk4` with the regularized Coulomb friction -f_cj tanh(dq_j / epsilon)
+    (:func:`rk4_coulomb`) on floats, compiled when numba is there."""
+    cc = (float(coulomb[0]), float(coulomb[1]), float(coulomb[2]), 1.0 / float(epsilon))
+    return functools.partial(_COMPILED["rk4_coulomb"], tuple(co), cc)
+
+
+def rollout_rows(coefficients: Array, coulomb: Array, x: Array, tau: Array, dt: float,
+                 steps: int = 1) -> Array:
+    """``steps`` RK4 steps (ZOH) of a batch whose rows have their own plant: coefficients
+    (B, 12) (rows of :class:`Coefficients3`), coulomb (B, 4) rows (f_c1, f_c2, f_c3, 1 / eps),
+    x (B, 6), tau (B, 3). Final states (B, 6). Compiled (``prange``) with numba, else the
+    numpy binding of the same equations on coefficient columns."""
+    xs = np.ascontiguousarray(x, dtype=np.float64)
+    ts = np.ascontiguousarray(tau, dtype=np.float64)
+    cs = np.ascontiguousarray(coefficients, dtype=np.float64)
+    ccs = np.ascontiguousarray(coulomb, dtype=np.float64)
+    compiled = (_rollout_rows_parallel if xs.shape[0] >= PARALLEL_MIN_BATCH
+                else _rollout_rows_serial)
+    if COMPILED and compiled is not None:
+        out = np.empty_like(xs)
+        compiled(cs, ccs, xs, ts, dt, steps, out)
+        return out
+    step = _NUMPY["rk4_coulomb"]    # with f_c = 0 the friction terms are exact zeros
+    c, cc = tuple(cs.T), tuple(ccs.T)
+    state = tuple(xs.T)
+    for _ in range(steps):
+        state = step(c, cc, *state, *ts.T, dt)
+    return np.stack(state, axis=-1)
 
 
 def python_lai_terms(co: Coefficients3) -> Callable[..., tuple[float, ...]]:
