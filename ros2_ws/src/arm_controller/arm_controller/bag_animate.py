@@ -21,7 +21,10 @@ the sum of the first j relative angles.
 Memory does not grow with the bag: the bag is read in order once (after a pass over the stamps
 for the frame count), frame k shows the latest state stamped at or before t0 + k speed / fps,
 and each frame is encoded and written as soon as it is drawn (GIF frames through Pillow's GIF
-block writers, each with its own palette; MP4 through imageio-ffmpeg, optional).
+block writers, each with its own palette; MP4 through imageio-ffmpeg, optional: each frame's
+RGB bytes go down a pipe to one ffmpeg process, H.264 in yuv420p, which needs an even width,
+so an odd ``--width`` is rounded down for MP4). A failed or interrupted run removes the
+partial file.
 """
 
 from __future__ import annotations
@@ -368,7 +371,11 @@ def mp4_writer(path: Path, fps: float, size: tuple[int, int]
     except ImportError as exc:
         raise AnimateError("--out FILE.mp4 needs imageio-ffmpeg, which is not installed "
                            "(pip install imageio-ffmpeg), or use --out FILE.gif") from exc
-    gen = ffmpeg.write_frames(str(path), size, fps=fps, macro_block_size=2)
+    if size[0] % 2 or size[1] % 2:
+        raise AnimateError(f"MP4 frames need an even width and height (got {size})")
+    # macro_block_size 2: yuv420p's own constraint, met above, so ffmpeg never rescales.
+    gen = ffmpeg.write_frames(str(path), size, fps=fps, macro_block_size=2,
+                              pix_fmt_out="yuv420p", ffmpeg_log_level="error")
     gen.send(None)
     try:
         yield lambda rgb: gen.send(np.ascontiguousarray(rgb).tobytes())
@@ -421,18 +428,25 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
                   else float(peak[j]) if peak is not None and peak[j] > 0 else 1.0
                   for j in active]
     n = frame_count(scan.t0_ns, scan.t1_ns, fps, speed)
+    if suffix == ".mp4":
+        width_px -= width_px % 2
     fig = ArmFigure(geometry, limits, width_px)
     trail_len = max(2, math.ceil(TRAIL_S * fps / speed) + 1)
     out.parent.mkdir(parents=True, exist_ok=True)
     writer = gif_writer(out, fps) if suffix == ".gif" else mp4_writer(out, fps, fig.size)
     written = 0
-    with writer as write, tqdm(total=n, unit="frame", desc=f"animate {out.name}",
-                               disable=not progress, mininterval=0.5) as bar:
-        for t_ns, sample, mode in sampled_states(bag, scan, order, fps, speed):
-            write(fig.draw((t_ns - scan.t0_ns) * 1e-9, sample, mode, trail_len))
-            written += 1
-            bar.update()
-    fig.close()
+    try:
+        with writer as write, tqdm(total=n, unit="frame", desc=f"animate {out.name}",
+                                   disable=not progress, mininterval=0.5) as bar:
+            for t_ns, sample, mode in sampled_states(bag, scan, order, fps, speed):
+                write(fig.draw((t_ns - scan.t0_ns) * 1e-9, sample, mode, trail_len))
+                written += 1
+                bar.update()
+    except BaseException:
+        out.unlink(missing_ok=True)     # no truncated GIF/MP4 left behind
+        raise
+    finally:
+        fig.close()
     return {"frames": written, "size": fig.size, "geometry": geometry.source,
             "limits": limits, "duration_s": (scan.t1_ns - scan.t0_ns) * 1e-9}
 

@@ -158,16 +158,76 @@ def test_bad_input_exits_2_naming_the_option(bags: dict[float, Path], tmp_path: 
     assert not any(tmp_path.glob("x.*"))
 
 
-def test_mp4_without_imageio_ffmpeg_names_the_option(bags: dict[float, Path],
-                                                     tmp_path: Path) -> None:
-    try:
-        import imageio_ffmpeg  # noqa: F401
-    except ImportError:
-        with pytest.raises(ValueError, match=r"--out FILE\.mp4 needs imageio-ffmpeg"):
-            animate(bags[2.0], tmp_path / "arm.mp4", fps=5, progress=False)
-    else:
+def test_mp4_without_imageio_ffmpeg_names_the_option(bags: dict[float, Path], tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)     # import raises ImportError
+    with pytest.raises(ValueError, match=r"--out FILE\.mp4 needs imageio-ffmpeg"):
         animate(bags[2.0], tmp_path / "arm.mp4", fps=5, progress=False)
-        assert (tmp_path / "arm.mp4").stat().st_size > 0
+    assert not (tmp_path / "arm.mp4").exists()
+
+
+def _mp4_frames(path: Path) -> NDArray[np.uint8]:
+    """Every frame of the MP4, decoded by imageio's ffmpeg plugin (a separate reader)."""
+    import imageio.v3 as iio
+
+    return np.asarray(iio.imread(path, index=None))
+
+
+def _red_centroid(rgb: NDArray[np.uint8]) -> NDArray[np.float64]:
+    """The tip marker after H.264 (yuv420p halves the chroma resolution: the red blurs)."""
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    rows, cols = np.nonzero((r > 170) & (g < 100) & (b < 100))
+    assert rows.size > 10, "no tip marker in the frame"
+    return np.array([cols.mean(), rows.mean()])
+
+
+def test_mp4_frames_size_and_tip_position(bags: dict[float, Path], tmp_path: Path) -> None:
+    pytest.importorskip("imageio_ffmpeg")
+    from arm_tools.cli import main
+
+    out = tmp_path / "arm.mp4"
+    assert main(["bag", "animate", str(bags[2.0]), "--out", str(out), "--fps", "20",
+                 "--speed", "0.5", "--width", "320"]) == 0
+    data = read_bag(bags[2.0])
+    duration = float(data.joint_t[-1] - data.joint_t[0])
+    frames = _mp4_frames(out)
+    assert abs(len(frames) - duration * 20 / 0.5) <= 1
+    assert frames.shape[1:] == (384, 320, 3)
+    geometry = bag_animate.geometry_from_model("lai2011_table1")
+    fig = ArmFigure(geometry, [30.0, 40.0], 320)
+    for frame, q in ((frames[0], data.position[0]), (frames[-1], data.position[-1])):
+        expected = fig.to_pixel(_fk_tip(geometry.lengths, q))[0]
+        assert np.hypot(*(_red_centroid(frame) - expected)) < 4.0
+    print(f"MP4: {len(frames)} frames 320x384, {out.stat().st_size / 1e3:.1f} kB "
+          f"for {duration:.1f} s of sim time at speed 0.5")
+
+
+def test_mp4_odd_width_is_rounded_down_to_even(bags: dict[float, Path], tmp_path: Path) -> None:
+    pytest.importorskip("imageio_ffmpeg")
+    info = animate(bags[2.0], tmp_path / "odd.mp4", fps=5, width_px=201, progress=False)
+    frames = _mp4_frames(tmp_path / "odd.mp4")
+    assert info["size"] == (200, 240) and frames.shape[1:] == (240, 200, 3)
+    assert len(frames) == info["frames"]
+
+
+def test_a_failed_animation_leaves_no_partial_file(bags: dict[float, Path], tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("imageio_ffmpeg")
+    draw = ArmFigure.draw
+    calls = {"n": 0}
+
+    def failing(self: ArmFigure, *args: object) -> NDArray[np.uint8]:
+        calls["n"] += 1
+        if calls["n"] > 3:
+            raise RuntimeError("drawing failed")
+        return draw(self, *args)   # type: ignore[arg-type]
+
+    monkeypatch.setattr(ArmFigure, "draw", failing)
+    for name in ("x.mp4", "x.gif"):
+        calls["n"] = 0
+        with pytest.raises(RuntimeError, match="drawing failed"):
+            animate(bags[2.0], tmp_path / name, fps=5, width_px=200, progress=False)
+        assert not (tmp_path / name).exists()
 
 
 def _rechunk(src: Path, dst: Path) -> Path:
@@ -189,24 +249,28 @@ def _rechunk(src: Path, dst: Path) -> Path:
     return dst
 
 
-def test_memory_does_not_grow_with_bag_length(bags: dict[float, Path], tmp_path: Path) -> None:
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_memory_does_not_grow_with_bag_length(bags: dict[float, Path], tmp_path: Path,
+                                              suffix: str) -> None:
     """Peak traced memory of a 2 s and an 8 s bag (4x the frames): frames are streamed, so
     the difference is far below what holding the extra frames would take."""
+    if suffix == ".mp4":
+        pytest.importorskip("imageio_ffmpeg")
     peaks: dict[float, int] = {}
     frames: dict[float, int] = {}
     for d, src in bags.items():
         bag = _rechunk(src, tmp_path / f"chunked{d:g}")
         if not peaks:   # imports and font caches before tracing
-            animate(bag, tmp_path / "warm.gif", fps=6, width_px=200, progress=False)
+            animate(bag, tmp_path / f"warm{suffix}", fps=6, width_px=200, progress=False)
         tracemalloc.start()
-        info = animate(bag, tmp_path / f"m{d:g}.gif", fps=6, width_px=200, progress=False)
+        info = animate(bag, tmp_path / f"m{d:g}{suffix}", fps=6, width_px=200, progress=False)
         peaks[d] = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         frames[d] = info["frames"]
     extra_frames = frames[8.0] - frames[2.0]
     assert extra_frames >= 30
     frame_bytes = 200 * 240 * 3
-    print(f"peak traced: 2 s {peaks[2.0] / 1e6:.2f} MB, 8 s {peaks[8.0] / 1e6:.2f} MB "
+    print(f"{suffix} peak traced: 2 s {peaks[2.0] / 1e6:.2f} MB, 8 s {peaks[8.0] / 1e6:.2f} MB "
           f"({extra_frames} more frames of {frame_bytes / 1e3:.0f} kB)")
     assert peaks[8.0] - peaks[2.0] < 0.1 * extra_frames * frame_bytes
 
