@@ -10,7 +10,9 @@ A controller is constructed from a model and a parameter mapping, and is then dr
     ctrl.status()          # ControllerStatus: mode, energy, V1, V2, saturation, ...
     ctrl.transitions       # every mode change: time, from, to, condition, E - E0
 
-Register a new controller with ``@register_controller("name")`` on a ``Controller`` subclass.
+Controllers come by name from the entry-point group ``arm_controller.controllers`` (``name =
+module:Class``; the built-ins and any installed package, see examples/my_controller) or from
+``@register_controller("name")`` on a ``Controller`` subclass in this process (tests).
 
 Conventions the episode, sweep and bag report rely on: the mode name ``"balance"`` means the
 balancing (catch) law is active; a run counts as balanced when the last mode is ``"balance"``
@@ -22,6 +24,7 @@ trajectories at once; otherwise (the default, ``None``) :func:`make_batch_law` f
 
 from __future__ import annotations
 
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -214,10 +217,18 @@ class LoopBatchLaw(BatchLaw):
 
 
 C = TypeVar("C", bound=type[Controller])
+#: Controllers by name: in-process registrations and the loaded entry points.
 _REGISTRY: dict[str, type[Controller]] = {}
+#: The entry-point group through which installed packages add controllers.
+ENTRY_POINT_GROUP = "arm_controller.controllers"
+#: Entry points that failed to load: name -> why (reported once, then on every use).
+_BROKEN: dict[str, str] = {}
+_WARNED: set[str] = set()
 
 
 def register_controller(name: str) -> Callable[[C], C]:
+    """Register a controller class in this process (built-ins, tests). Installed packages
+    use the entry-point group ``arm_controller.controllers`` instead."""
     def decorate(cls: C) -> C:
         cls.name = name
         _REGISTRY[name] = cls
@@ -225,17 +236,80 @@ def register_controller(name: str) -> Callable[[C], C]:
     return decorate
 
 
+def _entry_points() -> dict[str, Any]:
+    """The group's entry points by name (the first distribution wins a duplicate name)."""
+    from importlib.metadata import entry_points
+
+    found: dict[str, Any] = {}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in found and found[ep.name].value != ep.value:
+            _warn_once(f"dup:{ep.name}", f"controller entry point {ep.name!r} is declared "
+                       f"twice ({found[ep.name].value!r} and {ep.value!r}); using the first")
+            continue
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def _warn_once(key: str, text: str) -> None:
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(text, RuntimeWarning, stacklevel=3)
+
+
+def _load(name: str, ep: Any) -> None:
+    """Import one entry point into the registry; a broken plugin is recorded, not raised."""
+    if name in _REGISTRY or name in _BROKEN:
+        return
+    where = f"controller entry point {name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP})"
+    try:
+        cls = ep.load()
+    except Exception as exc:   # any import-time error of a third-party package
+        _BROKEN[name] = f"{where} cannot be loaded: {type(exc).__name__}: {exc}"
+    else:
+        if not (isinstance(cls, type) and issubclass(cls, Controller)):
+            _BROKEN[name] = (f"{where} is not a subclass of arm_controller.base.Controller "
+                             f"(got {cls!r})")
+        elif getattr(cls, "__abstractmethods__", None):
+            _BROKEN[name] = (f"{where} does not implement "
+                             f"{sorted(cls.__abstractmethods__)}")
+        else:
+            if not cls.name:
+                cls.name = name       # the status messages carry the entry-point name
+            _REGISTRY.setdefault(name, cls)
+    if name in _BROKEN:
+        _warn_once(f"broken:{name}", _BROKEN[name] + "; skipped")
+
+
+def _load_all() -> None:
+    for name, ep in _entry_points().items():
+        _load(name, ep)
+
+
 def controller_names() -> list[str]:
-    _load_builtin()
+    """Every usable controller: registered here or by an installed entry point (broken
+    entry points are left out, with a RuntimeWarning naming them)."""
+    _load_all()
     return sorted(_REGISTRY)
+
+
+def controller_class(name: str) -> type[Controller]:
+    """The class of controller ``name`` (only its own entry point is imported)."""
+    if name not in _REGISTRY and name not in _BROKEN:
+        ep = _entry_points().get(name)
+        if ep is not None:
+            _load(name, ep)
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if name in _BROKEN:
+        raise ControllerError(_BROKEN[name])
+    raise ControllerError(f"unknown controller {name!r}; available: {controller_names()} "
+                          f"(install a package with an entry point in the group "
+                          f"{ENTRY_POINT_GROUP} to add one)")
 
 
 def make_controller(name: str, model: ArmModel, params: Mapping[str, Any] | None = None,
                     torque_limits: Sequence[float] | None = None) -> Controller:
-    _load_builtin()
-    if name not in _REGISTRY:
-        raise ControllerError(f"unknown controller {name!r}; available: {sorted(_REGISTRY)}")
-    return _REGISTRY[name](model, params, torque_limits)
+    return controller_class(name)(model, params, torque_limits)
 
 
 def make_batch_law(name: str, model: ArmModel, batch: int,
@@ -250,15 +324,3 @@ def make_batch_law(name: str, model: ArmModel, batch: int,
                                       for _ in range(batch - 1)])
     law.reset(batch)
     return law
-
-
-def _load_builtin() -> None:
-    """Import the modules that register the built-in controllers (kept lazy: no cycles)."""
-    import importlib
-
-    for module in ("arm_controller.lai2011", "arm_controller.torque_limited"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
