@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 from arm_model import ArmModel
 
-from .base import ControllerError, controller_names, make_controller
+from .base import ControllerError, controller_class, make_controller
 from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
 
 SubParsers = argparse._SubParsersAction
@@ -56,7 +56,9 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", "--model", dest="model", default="lai2011_table1",
                         help="model preset name or YAML path (default lai2011_table1)")
     parser.add_argument("--controller", default="lai2011",
-                        help="registered controller name (default lai2011)")
+                        help="controller name: lai2011, torque_limited or one an installed "
+                        "package declares (entry points arm_controller.controllers; "
+                        "default lai2011)")
     parser.add_argument("--set", dest="params", action="append", metavar="KEY=VALUE",
                         help="controller parameter (repeatable; values parsed as YAML)")
     parser.add_argument("--duration", type=float, default=100.0, help="s (default 100)")
@@ -81,9 +83,10 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
 def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
                                                     tuple[float, ...] | None, PlantOptions]:
     model = ArmModel.from_source(args.model)
-    if args.controller not in controller_names():
-        raise ControllerError(f"--controller: unknown controller {args.controller!r}; "
-                              f"available: {controller_names()}")
+    try:   # built-in, registered, or an installed package's entry point
+        controller_class(args.controller)
+    except ControllerError as exc:
+        raise ControllerError(f"--controller: {exc}") from exc
     params = _key_values(args.params, "--set", numeric=False)
     limits = None if args.torque_limit is None else _floats(args.torque_limit, "--torque-limit")
     if limits is not None and (len(limits) != len(model.active_joints)

@@ -1,0 +1,124 @@
+"""Bring your own controller: the example package examples/my_controller, installed into a
+temporary directory (no network), is found through its entry point by ``armctl episode`` and
+``armctl sweep`` (also on Dask workers, which are separate processes), and a broken entry point
+is named in the error instead of breaking every controller."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from importlib.util import find_spec
+from pathlib import Path
+
+import pytest
+
+EXAMPLE = Path(__file__).resolve().parents[4] / "examples" / "my_controller"
+ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
+
+
+def _install(target: Path, work: Path) -> None:
+    """Install the example into ``target`` as ``pip --target`` lays it out (package + its
+    metadata with the entry points), from a copy of the source (the checkout stays clean)."""
+    source = work / "src"
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info"))
+    if find_spec("wheel") is not None:
+        subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps",
+                        "--no-build-isolation", "--no-index", "--target", str(target),
+                        str(source)], check=True, capture_output=True, timeout=300)
+        return
+    # setuptools < 70.1 builds wheels only with the `wheel` package, which the venv lacks:
+    # the same backend writes the metadata (egg-info, read by importlib.metadata) instead.
+    subprocess.run([sys.executable, "-c", "import sys; from setuptools import setup; "
+                    "sys.argv[1:] = ['egg_info', '--egg-base', sys.argv[1]]; setup()",
+                    str(target)], cwd=source, check=True, capture_output=True, timeout=300)
+    shutil.copytree(source / "my_controller", target / "my_controller")
+
+
+@pytest.fixture(scope="module")
+def user_env(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """The environment of a user who installed the example: its target dir on PYTHONPATH."""
+    work = tmp_path_factory.mktemp("user")
+    target = work / "site"
+    target.mkdir()
+    _install(target, work)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(target), env.get("PYTHONPATH", "")])
+    return env
+
+
+def _armctl(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*ARMCTL, *args], env=env, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_example_is_not_installed_here() -> None:
+    # what the other tests show comes from the installed copy, not from the test process
+    assert find_spec("my_controller") is None
+
+
+def test_episode_balances_with_the_installed_controller(user_env: dict[str, str],
+                                                        tmp_path: Path) -> None:
+    out = tmp_path / "episode"
+    run = _armctl(user_env, "episode", "--controller", "my_pd_lqr", "--set", "kd=4.0",
+                  "--x0", "0.05,-0.05,0.03,0,0,0", "--duration", "5", "--no-plots",
+                  "--torque-limit", "30,40", "--out", str(out))
+    assert run.returncode == 0, run.stdout + run.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"] == "my_pd_lqr"
+    assert summary["parameters"]["kd"] == 4.0
+    assert summary["balanced"] is True and summary["final_mode"] == "balance"
+    assert summary["final_state_max_abs"] < 1e-3       # the LQR catch brought it to rest
+    # a bad parameter of the user's controller is a usage error (exit 2) naming it
+    bad = _armctl(user_env, "episode", "--controller", "my_pd_lqr", "--set", "kp=-1",
+                  "--duration", "0.1", "--no-plots", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "kp must be a number >= 0" in bad.stderr
+
+
+def test_sweep_on_dask_workers_finds_the_installed_controller(user_env: dict[str, str],
+                                                              tmp_path: Path) -> None:
+    """q1 x q3 grid of 4 x 4: the upright rest (0, 0) is caught, the hanging rest is not.
+    Two chunks on a 2-worker LocalCluster: each worker loads the entry point itself."""
+    out = tmp_path / "sweep"
+    run = _armctl(user_env, "sweep", "--controller", "my_pd_lqr", "--points", "4",
+                  "--duration", "2", "--torque-limit", "30,40", "--chunk-size", "8",
+                  "--executor", "dask", "--workers", "2", "--no-progress", "--out", str(out))
+    assert run.returncode == 0, run.stdout + run.stderr
+    summary = json.loads((out / "sweep_summary.json").read_text())
+    assert summary["controller"] == "my_pd_lqr" and summary["count"] == 16
+    assert summary["executor"] == "dask" and not summary["vectorized"]   # loop fallback
+    rows = {(round(float(r["q1_0"]), 3), round(float(r["q3_0"]), 3)): r
+            for r in csv.DictReader((out / "sweep.csv").open())}
+    assert rows[(0.0, 0.0)]["balanced"] == "1" and rows[(0.0, 0.0)]["final_mode"] == "balance"
+    assert rows[(-3.142, 0.0)]["balanced"] == "0"
+
+
+def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Path) -> None:
+    """A package whose entry point cannot be imported: using it is exit 2 naming the entry
+    point and the cause; every other controller still runs (with a warning)."""
+    site = tmp_path / "site"
+    meta = site / "broken_plugin-0.1.dist-info"
+    meta.mkdir(parents=True)
+    (meta / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
+    (meta / "entry_points.txt").write_text(
+        "[arm_controller.controllers]\nbroken = no_such_module_here:Law\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")])
+    bad = _armctl(env, "episode", "--controller", "broken", "--duration", "0.1", "--no-plots",
+                  "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2, bad.stdout + bad.stderr
+    assert "'broken' = 'no_such_module_here:Law'" in bad.stderr
+    assert "No module named 'no_such_module_here'" in bad.stderr
+    listing = subprocess.run([sys.executable, "-c", "from arm_controller.base import "
+                              "controller_names; print(controller_names())"], env=env,
+                             capture_output=True, text=True, timeout=120, check=True)
+    assert listing.stdout.strip() == "['lai2011', 'torque_limited']"
+    assert "RuntimeWarning: controller entry point 'broken'" in listing.stderr
+    good = _armctl(env, "episode", "--controller", "lai2011", "--duration", "0.2",
+                   "--no-plots", "--out", str(tmp_path / "good"))
+    assert good.returncode == 0, good.stdout + good.stderr
+    assert json.loads((tmp_path / "good" / "summary.json").read_text())["controller"] == (
+        "lai2011")
