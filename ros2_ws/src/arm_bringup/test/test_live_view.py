@@ -25,7 +25,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -105,7 +105,7 @@ class JointProbe:
                 self.states[t] = (list(msg.name), list(msg.position), list(msg.velocity))
 
         self.node.create_subscription(JointState, "/joint_states", on_state,
-                                      QoSProfile(depth=1000))
+                                      QoSProfile(depth=10000))   # slack under load
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
@@ -137,9 +137,10 @@ class Seen:
     server_info: dict[str, Any] = field(default_factory=dict)
 
 
-async def _client(port: int, want_tf: int, timeout: float) -> Seen:
+async def _client(port: int, want_tf: int, timeout: float,
+                  enough: Callable[[Seen], bool] = lambda _seen: True) -> Seen:
     """Connect, wait until every channel is advertised, subscribe to all, collect messages
-    until ``want_tf`` transforms and at least one of every other channel arrived."""
+    until ``want_tf`` transforms, at least one of every other channel and ``enough(seen)``."""
     from websockets.asyncio.client import connect
     from websockets.typing import Subprotocol
 
@@ -172,7 +173,7 @@ async def _client(port: int, want_tf: int, timeout: float) -> Seen:
 
         def done() -> bool:
             return (len(seen.messages.get("/tf", [])) >= want_tf
-                    and all(seen.messages.get(t) for t in TOPICS))
+                    and all(seen.messages.get(t) for t in TOPICS) and enough(seen))
 
         while not done():
             frame = await asyncio.wait_for(ws.recv(), left())
@@ -273,7 +274,11 @@ def test_view_serves_transforms_matching_the_joint_states(graph: dict[str, str],
             time.sleep(0.1)
         view = _start([*ARMCTL, "view", "--port", "0", "--rate", "100"], graph, log)
         port = _wait_for_port(log, view, 120)
-        seen = asyncio.run(_client(port, want_tf=200, timeout=180))
+        # Under load the probe may miss states: collect until 100 transforms can be paired.
+        def paired(seen: Seen) -> bool:
+            return sum(probe.get(t) is not None for t, _ in seen.messages["/tf"]) >= 100
+
+        seen = asyncio.run(_client(port, want_tf=200, timeout=240, enough=paired))
     finally:
         probe.close()
         code = _stop(view, signal.SIGINT) if view is not None else None
@@ -349,3 +354,45 @@ def test_launch_with_view_serves_the_graph(ros_env: dict[str, str], tmp_path: Pa
     assert "armctl view: stopped after" in view_log.read_text()
     assert "Traceback" not in view_log.read_text()
 
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_view_stops_cleanly_on_a_signal(ros_env: dict[str, str], tmp_path: Path,
+                                        sig: int) -> None:
+    log = tmp_path / "view.log"
+    view = _start([*ARMCTL, "view", "--port", "0"], ros_env, log)
+    try:
+        port = _wait_for_port(log, view, 120)
+        seen = asyncio.run(_advertised(port, 60))       # serving, with no graph running
+    finally:
+        code = _stop(view, sig)
+    assert set(TOPICS) <= seen
+    assert code == 0, log.read_text()
+    assert "stopped after" in log.read_text() and "Traceback" not in log.read_text()
+
+
+async def _advertised(port: int, timeout: float) -> set[str]:
+    from websockets.asyncio.client import connect
+    from websockets.typing import Subprotocol
+
+    topics: set[str] = set()
+    async with connect(f"ws://127.0.0.1:{port}", subprotocols=[Subprotocol(SUBPROTOCOL)],
+                       open_timeout=timeout) as ws:
+        while not set(TOPICS) <= topics:
+            op = json.loads(await asyncio.wait_for(ws.recv(), timeout))
+            if op.get("op") == "advertise":
+                topics |= {ch["topic"] for ch in op["channels"]}
+    return topics
+
+
+def test_a_port_in_use_is_a_usage_error(ros_env: dict[str, str]) -> None:
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        done = subprocess.run([*ARMCTL, "view", "--port", str(port)], env=ros_env,
+                              capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert f"--port {port}: cannot listen on 127.0.0.1" in done.stderr
