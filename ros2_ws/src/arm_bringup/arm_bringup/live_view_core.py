@@ -11,7 +11,9 @@ channel                     schema                        content
 ==========================  ============================  =====================================
 ``/tf``                     ``foxglove.FrameTransforms``  world -> link1 -> link2 -> link3 from
                                                           the URDF and the joint angles
-                                                          (:mod:`arm_bringup.tf_frames`)
+                                                          (:mod:`arm_bringup.tf_frames`), and
+                                                          world -> the URDF's root link
+                                                          (identity)
 ``/robot_description``      ``std_msgs/msg/String``       the URDF, re-sent every few seconds
                                                           and on each new subscription
 ``/joint_states``           ``sensor_msgs/msg/JointState``  the sampled states
@@ -29,6 +31,10 @@ Joint states come at 1 kHz (faster in lockstep): :class:`ViewFeed` samples them 
 every message derived from one state carries that state's stamp as its log time, so a client
 can pair ``/tf`` with ``/joint_states`` exactly. Commands (no header) take the stamp of the
 latest state.
+
+``/tf`` names the URDF's root link ``world``, as the bags' ``/tf`` does; the identity
+world -> root link (``base_link`` in ``arm.urdf``) is sent with it so that Foxglove's URDF layer,
+which draws each link in the frame of its name, finds the base too.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
+
+from arm_model.urdf import root_link
 
 from arm_bringup.tf_frames import TfChain, TfSampler
 
@@ -47,6 +55,7 @@ ENERGY = "/arm/energy"
 STATUS = "/arm_controller/status"
 COMMANDS = "/arm/commands"
 
+ROOT_FRAME = "world"
 DEFAULT_RATE_HZ = 50.0
 MAX_RATE_HZ = 1000.0
 
@@ -145,10 +154,12 @@ class ViewFeed:
         if not all(v > 0 for v in limits):
             raise ViewError(f"--torque-limit values must be > 0 N m (got {list(limits)})")
         try:
-            self.chain = TfChain.from_urdf(urdf)
+            self.chain = TfChain.from_urdf(urdf, ROOT_FRAME)
+            root = root_link(urdf)
         except ValueError as exc:
             raise ViewError(f"--urdf: {exc}") from exc
         self.urdf = urdf
+        self.root_link = None if root == ROOT_FRAME else root
         self._energy = energy
         self.upright_energy = float(upright_energy)
         self.active = [int(i) for i in active]
@@ -172,11 +183,13 @@ class ViewFeed:
         q = [float(v) for v in position]
         dq = [float(v) for v in velocity]
         stamp = foxglove_time(t_ns)
+        moving = self.chain.transforms(dict(zip(names, q, strict=True)))
+        if self.root_link is not None:
+            moving.insert(0, (ROOT_FRAME, self.root_link, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
         transforms = [{"timestamp": stamp, "parent_frame_id": parent, "child_frame_id": child,
                        "translation": {"x": x, "y": y, "z": z},
                        "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}
-                      for parent, child, (x, y, z), (qx, qy, qz, qw)
-                      in self.chain.transforms(dict(zip(names, q, strict=True)))]
+                      for parent, child, (x, y, z), (qx, qy, qz, qw) in moving]
         out = [Message(TF, {"transforms": transforms}, t_ns),
                Message(JOINT_STATES, {"header": ros_header(t_ns), "name": list(names),
                                       "position": q, "velocity": dq,

@@ -240,9 +240,11 @@ def _check_transforms(seen: Seen, probe: JointProbe) -> int:
     for log_ns, msg in seen.messages["/tf"]:
         transforms = msg["transforms"]
         assert [(t["parent_frame_id"], t["child_frame_id"]) for t in transforms] == [
-            ("world", "link1"), ("link1", "link2"), ("link2", "link3")]
+            ("world", "base_link"), ("world", "link1"), ("link1", "link2"), ("link2", "link3")]
         for t in transforms:
             assert t["timestamp"]["sec"] * 1_000_000_000 + t["timestamp"]["nsec"] == log_ns
+        # The URDF's root link is the world frame (arm.urdf's base_link): an identity.
+        assert np.array_equal(_matrix(transforms.pop(0)), np.eye(4))
         state = probe.get(log_ns)
         if state is None:        # the probe may have missed a sample under load
             continue

@@ -37,6 +37,10 @@ def test_one_state_gives_tf_joint_states_and_energy_with_its_stamp() -> None:
     expected = TfChain.from_urdf(urdf_file().read_text()).transforms(dict(zip(NAMES, q,
                                                                               strict=True)))
     got = json.loads(json.dumps(out[TF].payload))["transforms"]      # through JSON, exactly
+    base = got.pop(0)           # the URDF's root link is world itself
+    assert (base["parent_frame_id"], base["child_frame_id"]) == ("world", "base_link")
+    assert base["translation"] == {"x": 0.0, "y": 0.0, "z": 0.0}
+    assert base["rotation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
     for (parent, child, xyz, quat), t in zip(expected, got, strict=True):
         assert (t["parent_frame_id"], t["child_frame_id"]) == (parent, child)
         assert tuple(t["translation"][k] for k in "xyz") == xyz
