@@ -129,6 +129,14 @@ def markdown(table: Sequence[dict[str, Any]], model: ArmModel, spec: BenchmarkSp
         cells += [f"{robust.fractions[c]:.3f}" for c in CATEGORIES]
         cells += [f"**{robust.score:.3f}**", f"{row['wall_time']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Per-controller reports (success against each swept value, per-run CSV): "
-              + ", ".join(f"`{row['dir']}/robustness.md`" for row in table), ""]
+    lines += ["", "Per-controller reports (success against each swept value, per-run CSV; "
+              "written by the same command, not committed): "
+              + ", ".join(f"`{row['dir']}/robustness.md`" for row in table), "",
+              "For scale, double_pendulum's acrobot TVLQR (its own arm, 6 N m, its axes): "
+              "robustness 0.607 overall (model 0.48, velocity noise 0.19, torque noise 1.00, "
+              "torque response 0.95, delay 0.24, perturbation 0.78). The nominal metrics are "
+              "not comparable across the two arms: this one is heavier and its limits are "
+              "30 / 40 N m, so energy, torque cost and velocity cost are far above "
+              "double_pendulum's norms (their tanh terms saturate near 1). How the categories "
+              "differ: docs/benchmark.md.", ""]
     return "\n".join(lines)

@@ -170,8 +170,7 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
             writer.writerow(out)
 
 
-_LABELS = {"model": "parameter factor (links) / absolute value (damping N m s/rad, "
-                    "Coulomb N m)",
+_LABELS = {"model": "link parameter / nominal",
            "velocity_noise": "velocity noise sigma (rad/s)",
            "torque_noise": "torque noise sigma (N m)", "motor_lag": "motor lag k",
            "delay": "delay (s)", "perturbation": "perturbation run"}
@@ -185,17 +184,23 @@ def plot_category(path: Path, category: str, rows: Sequence[Mapping[str, Any]],
     import matplotlib.pyplot as plt
 
     mine = [r for r in rows if r["category"] == category]
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
     axes = list(dict.fromkeys(r["axis"] for r in mine))
     if category == "model":
-        # link parameters on one panel (factor), friction axes share it (value in SI units)
+        # link parameters against their factor, friction against its value (SI units)
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.2), sharey=True)
         for axis in axes:
             pts = [(float(r["value"]), float(r["success"])) for r in mine if r["axis"] == axis]
             xs, ys = zip(*pts, strict=True)
-            style = "--" if axis.startswith(("damping", "coulomb")) else "-"
-            ax.plot(xs, ys, style, marker=".", label=axis, alpha=0.8)
+            friction = axis.startswith(("damping", "coulomb"))
+            (ax2 if friction else ax).plot(xs, ys, "--" if axis.startswith("coulomb") else "-",
+                                           marker=".", label=axis, alpha=0.8)
         ax.legend(fontsize=6, ncol=3, loc="lower left")
+        ax2.legend(fontsize=6, ncol=2, loc="lower left")
+        ax2.set_xlabel("damping (N m s/rad) / Coulomb friction (N m)")
+        ax2.set_ylim(-0.05, 1.05)
+        ax2.grid(alpha=0.3)
     else:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2))
         values = sorted({float(r["value"]) for r in mine})
         means = [np.mean([float(r["success"]) for r in mine if float(r["value"]) == v])
                  for v in values]
