@@ -187,9 +187,15 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     limits = sim.get("torque_limits") or None
     summary, pngs = report(bag_dir, out, model, torque_limits=limits, plots=plots)
     name = str(ctrl.get("controller", "lai2011"))
+    from dataclasses import asdict
+
+    from arm_controller.episode import PlantOptions, write_json
+
     summary.update({
         "x0": sim.get("initial_state"), "model": model.params.name,
-        "plant": {"scale": 1.0, "settings": {}, "torque_limits": limits,
+        # The episode's plant keys; what sim_node has no parameter for keeps its default.
+        "plant": {**asdict(PlantOptions()), "scale": 1.0, "settings": {},
+                  "torque_limits": limits,
                   "noise_position": sim.get("noise_position", 0.0),
                   "noise_velocity": sim.get("noise_velocity", 0.0), "seed": sim.get("seed", 0),
                   "delay_steps": 0},
@@ -204,8 +210,6 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         "lockstep": bool(sim.get("lockstep", False)), "outcome": outcome,
         "composed": compose,
     })
-    from arm_controller.episode import write_json
-
     write_json(out / "summary.json", summary)
     print(json.dumps({k: summary.get(k) for k in HEADLINE}, indent=1, default=str))
     print(f"wrote {out / 'summary.json'}, {bag_dir} and {len(pngs)} plots", flush=True)
