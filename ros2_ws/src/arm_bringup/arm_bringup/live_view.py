@@ -40,6 +40,7 @@ from arm_bringup.live_view_core import (
     Message,
     ViewError,
     ViewFeed,
+    encode,
     status_message,
 )
 
@@ -96,7 +97,7 @@ class LiveView(Node):
 
     def _log(self, messages: Sequence[Message]) -> None:
         for m in messages:
-            self.channels[m.topic].log(json.dumps(m.payload).encode(), log_time=m.t_ns)
+            self.channels[m.topic].log(encode(m.payload), log_time=m.t_ns)
             self.sent += 1
 
     def _tick(self) -> None:

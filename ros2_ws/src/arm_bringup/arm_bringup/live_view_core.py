@@ -18,7 +18,8 @@ channel                     schema                        content
                                                           and on each new subscription
 ``/joint_states``           ``sensor_msgs/msg/JointState``  the sampled states
 ``/arm/energy``             ``arm.Energy``                E (Lai 2011 eq. (2)), E0 (eq. (5)),
-                                                          E - E0, from the sampled states
+                                                          E - E0, from the sampled (finite)
+                                                          states
 ``/arm_controller/status``  ``arm_interfaces/msg/         every status message
                             ControllerStatus``
 ``/arm/commands``           ``arm.Commands``              the active joints' commands, their
@@ -39,6 +40,7 @@ which draws each link in the frame of its name, finds the base too.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -194,7 +196,7 @@ class ViewFeed:
                Message(JOINT_STATES, {"header": ros_header(t_ns), "name": list(names),
                                       "position": q, "velocity": dq,
                                       "effort": [float(v) for v in effort]}, t_ns)]
-        if len(dq) == len(q):
+        if len(dq) == len(q) and all(math.isfinite(v) for v in (*q, *dq)):
             energy = float(self._energy(q, dq))
             out.append(Message(ENERGY, {"timestamp": stamp, "energy": energy,
                                         "upright_energy": self.upright_energy,
@@ -232,6 +234,25 @@ def status_message(t_ns: int, controller: str, mode: str, last_transition: str, 
         "last_transition": last_transition, "energy": number(energy),
         "energy_error": number(energy_error), "v1": number(v1), "v2": number(v2),
         "saturated": [bool(s) for s in saturated], "compute_time": number(compute_time)}, t_ns)
+
+
+def _finite_json(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_json(v) for v in value]
+    return value
+
+
+def encode(payload: dict[str, Any]) -> bytes:
+    """Strict JSON (the app's parser rejects NaN and Infinity): a non-finite number is null.
+    Floats are written with repr, so a client reads back the very same doubles."""
+    try:
+        return json.dumps(payload, allow_nan=False).encode()
+    except ValueError:
+        return json.dumps(_finite_json(payload), allow_nan=False).encode()
 
 
 def parse_limits(text: str | None) -> list[float] | None:

@@ -8,7 +8,15 @@ import math
 
 import pytest
 from arm_bringup.graph import urdf_file
-from arm_bringup.live_view_core import COMMANDS, ENERGY, JOINT_STATES, TF, ViewError, ViewFeed
+from arm_bringup.live_view_core import (
+    COMMANDS,
+    ENERGY,
+    JOINT_STATES,
+    TF,
+    ViewError,
+    ViewFeed,
+    encode,
+)
 from arm_bringup.tf_frames import TfChain
 from arm_model import ArmModel
 
@@ -70,6 +78,16 @@ def test_unlimited_joints_have_a_null_limit() -> None:
     (msg,) = feed.commands([5.0, 4.0])
     assert msg.payload["limit"] == [None, 40.0] and msg.payload["fraction"] == [0.0, 0.1]
     json.dumps(msg.payload, allow_nan=False)
+
+
+def test_non_finite_numbers_become_null_in_strict_json() -> None:
+    feed = _feed()
+    msgs = feed.joint_state(0, NAMES, [0.1, math.nan, 0.0], [0.0, math.inf, 0.0], [0.0] * 3)
+    decoded = {m.topic: json.loads(encode(m.payload)) for m in msgs}   # strict: no NaN
+    assert decoded[JOINT_STATES]["position"] == [0.1, None, 0.0]
+    assert ENERGY not in decoded          # no energy of a non-finite state
+    finite = feed.joint_state(10_000_000, NAMES, [0.1, 0.2, 0.3], [0.0] * 3, [0.0] * 3)
+    assert encode(finite[0].payload) == json.dumps(finite[0].payload).encode()
 
 
 @pytest.mark.parametrize(("kwargs", "needle"), [
