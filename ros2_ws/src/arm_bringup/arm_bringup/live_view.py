@@ -7,9 +7,10 @@ channels (``/tf``, ``/robot_description``, ``/joint_states``, ``/arm/energy``,
 ``--host`` (127.0.0.1 by default: nothing leaves the machine). The Foxglove app connects to
 ``ws://HOST:PORT`` (subprotocol ``foxglove.sdk.v1``).
 
-The subscriptions are best effort: a view that falls behind drops samples instead of holding
-back the sim's reliable writer. SIGINT/SIGTERM stop the spin loop (``arm_tools.node_main``),
-then the server is stopped: exit 0.
+The 1 kHz subscriptions (joint states, commands) are best effort: a view that falls behind
+drops samples instead of holding back the sim's reliable writer; the status is reliable.
+SIGINT/SIGTERM stop the spin loop (``arm_tools.node_main``), then the server is stopped:
+exit 0.
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ class LiveView(Node):
         self._description_at = -math.inf
         best_effort = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(JointState, "/joint_states", self._on_state, best_effort)
-        self.create_subscription(ControllerStatus, STATUS, self._on_status, best_effort)
+        # Status is 50 Hz plus each transition: reliable, so no mode change is missed.
+        self.create_subscription(ControllerStatus, STATUS, self._on_status, QoSProfile(depth=50))
         self.create_subscription(Float64MultiArray, GRAPH_COMMANDS, self._on_commands,
                                  best_effort)
         self.create_timer(0.25, self._tick)
