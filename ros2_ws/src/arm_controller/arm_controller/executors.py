@@ -30,6 +30,9 @@ R = TypeVar("R")
 
 EXECUTORS = ("local", "dask")
 DASHBOARD_PORT = 8787
+#: set in every LocalCluster worker before it imports the work (numba reads it at import)
+SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                     "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 _SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})$")
 
 
@@ -112,9 +115,12 @@ def _run_dask(fn: Callable[[T], R], items: list[T], scheduler: str | None,
     if scheduler is None:
         n = default_workers(workers)
         # Scheduler, nannies and workers listen on 127.0.0.1 only: no traffic off the machine.
+        # One core per worker: the compiled batch kernel (arm_model.fast3, numba prange) would
+        # otherwise start a thread per core in every worker and oversubscribe the machine.
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=_http_address(),
-                               worker_dashboard_address=None, silence_logs=40)
+                               worker_dashboard_address=None, silence_logs=40,
+                               env=dict(SINGLE_THREAD_ENV))
         client = Client(cluster)
         where = f"LocalCluster, {n} worker process(es) on 127.0.0.1"
     else:
