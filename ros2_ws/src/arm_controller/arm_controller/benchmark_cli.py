@@ -127,8 +127,9 @@ def register_benchmark(sub: SubParsers) -> None:
     robust.add_argument("--dt", type=float, default=1e-3, help="plant RK4 step, s")
     robust.add_argument("--control-dt", type=float, default=None,
                         help="controller period, a multiple of dt (default dt)")
-    robust.add_argument("--chunk-size", type=int, default=128,
-                        help="runs simulated together in one batch (default 128)")
+    robust.add_argument("--chunk-size", type=int, default=256,
+                        help="runs simulated together in one batch (default 256; Dask "
+                        "workers get one chunk at a time)")
     robust.add_argument("--out", type=Path, required=True, help="output directory")
     _add_shared(robust)
     robust.set_defaults(func=_robustness)

@@ -128,17 +128,21 @@ class _RowPlants:
         if len(plants) != batch:
             raise EpisodeError(f"plant: one PlantOptions per trajectory ({batch}) or one for "
                                f"all (got {len(plants)})")
-        for p in plants:
+        for p in (plants[:1] if self.shared else plants):
             p.validate(m, n)
         self.plants = plants
         first = plants[0]
         # One plant model per distinct (scale, settings, damping); rows point at them.
         keys = [(p.scale, p.settings, p.damping) for p in plants]
-        distinct = list(dict.fromkeys(keys))
-        self.models = [plant_model(model, plants[keys.index(key)]) for key in distinct]
-        self.model_of_row = np.array([distinct.index(key) for key in keys])
+        index_of = {key: i for i, key in enumerate(dict.fromkeys(keys))}
+        first_row = {key: row for row, key in reversed(list(enumerate(keys)))}
+        self.models = [plant_model(model, plants[first_row[key]]) for key in index_of]
+        self.model_of_row = np.array([index_of[key] for key in keys], dtype=np.int64)
+        checked: set[tuple[Any, ...]] = set()
         for p, index in zip(plants, self.model_of_row.tolist(), strict=True):
-            check_friction_step(self.models[index], p, config.dt)
+            if p.has_coulomb and (p.coulomb, p.coulomb_epsilon, index) not in checked:
+                check_friction_step(self.models[index], p, config.dt)
+                checked.add((p.coulomb, p.coulomb_epsilon, index))
         self.limits = np.array([p.limit_array(m) for p in plants])
         self.coulomb = np.array([p.coulomb_row(n) for p in plants])
         any_coulomb = any(p.has_coulomb for p in plants)
@@ -156,8 +160,8 @@ class _RowPlants:
         pulses = [(row, *pulse) for row, p in enumerate(plants) for pulse in p.perturbations]
         self.pulses = np.array(pulses, dtype=float).reshape(-1, 5)
         self.seed = first.seed
-        self._meas_rngs = [np.random.default_rng(p.seed) for p in plants]
-        self._torque_rngs = [p.torque_noise_rng() for p in plants]
+        # per-row streams, created for the rows that draw (per-row plants only)
+        self._rngs: dict[tuple[str, int], np.random.Generator] = {}
         self._block: dict[str, tuple[int, Array]] = {}
         self.rng = np.random.default_rng(first.seed)
         self._meas_rows = np.flatnonzero(np.any(self.sigma > 0, axis=1))
@@ -168,11 +172,19 @@ class _RowPlants:
         the same draws as a single episode with its seed."""
         start, block = self._block.get(kind, (-1, np.empty(0)))
         if start < 0 or k >= start + 1000:
-            rngs = self._meas_rngs if kind == "meas" else self._torque_rngs
             start = k - k % 1000
-            block = np.stack([rngs[i].normal(size=(1000, width)) for i in rows.tolist()])
+            block = np.stack([self._rng(kind, i).normal(size=(1000, width))
+                              for i in rows.tolist()])
             self._block[kind] = (start, block)
         return block[:, k - start]
+
+    def _rng(self, kind: str, row: int) -> np.random.Generator:
+        key = (kind, row)
+        if key not in self._rngs:
+            plant = self.plants[row]
+            self._rngs[key] = (np.random.default_rng(plant.seed) if kind == "meas"
+                               else plant.torque_noise_rng())
+        return self._rngs[key]
 
     def measurement_noise(self, k: int, shape: tuple[int, int]) -> Array | None:
         rows = self._meas_rows

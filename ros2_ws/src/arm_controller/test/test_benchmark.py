@@ -177,3 +177,17 @@ def test_cli_bad_values_exit_2(tmp_path: Path) -> None:
          "torque_limited", "--torque-limit", "30", "--quick", "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=300)
     assert done.returncode == 2 and "--torque-limit" in done.stderr
+
+
+def test_dask_executor_gives_the_local_csv(model: ArmModel, tmp_path: Path) -> None:
+    spec = replace(_tiny(), duration=0.3, hold=0.05)
+    texts = []
+    for executor in ("local", "dask"):
+        result = run_robustness(model, "torque_limited", {}, LIMITS, spec, chunk_size=20,
+                                executor=executor, workers=2 if executor == "dask" else None,
+                                progress=False)
+        path = tmp_path / f"{executor}.csv"
+        write_csv(path, result.rows)
+        texts.append(path.read_text())
+    assert texts[0] == texts[1]
+    assert len(texts[0].splitlines()) == 1 + 50

@@ -90,18 +90,15 @@ class RobustnessResult:
 
 
 def chunk_cases(cases: Sequence[Case], chunk_size: int) -> list[tuple[Case, ...]]:
-    """Consecutive cases in chunks of at most ``chunk_size``, never mixing categories (a
-    chunk's rows then have similar run times)."""
-    out: list[tuple[Case, ...]] = []
-    current: list[Case] = []
-    for case in cases:
-        if current and (len(current) >= chunk_size or case.category != current[0].category):
-            out.append(tuple(current))
-            current = []
-        current.append(case)
-    if current:
-        out.append(tuple(current))
-    return out
+    """Consecutive cases in chunks of at most ``chunk_size``, spread evenly. Categories may
+    share a chunk: every run lasts the same time, and a step of a batch costs mostly the
+    per-step Python overhead, so fewer, larger batches are faster (a result does not depend
+    on its chunk)."""
+    if not cases:
+        return []
+    count = math.ceil(len(cases) / chunk_size)
+    size = math.ceil(len(cases) / count)
+    return [tuple(cases[i:i + size]) for i in range(0, len(cases), size)]
 
 
 def fractions_of(rows: Sequence[Mapping[str, Any]],
@@ -126,7 +123,7 @@ def run_robustness(model: ArmModel, controller: str, params: Mapping[str, Any],
                    limits: Sequence[float] | None, spec: BenchmarkSpec,
                    dt: float = 1e-3, control_dt: float | None = None,
                    executor: str = "local", scheduler: str | None = None,
-                   workers: int | None = None, chunk_size: int = 128, progress: bool = True,
+                   workers: int | None = None, chunk_size: int = 256, progress: bool = True,
                    categories: tuple[str, ...] = CATEGORIES) -> RobustnessResult:
     """All cases of ``spec`` for one controller (see the module docstring)."""
     from ..executors import run_chunks, validate
