@@ -24,6 +24,7 @@ PROFILE = "full" if os.environ.get("ARM_FUZZ_PROFILE", "") == "full" else "short
 FULL_EXAMPLES = 10_000
 MEMORY_BOUND_KIB = 64 * 1024   # growth of a node's VmRSS over a whole module
 HERE = Path(__file__).parent
+RCLPY_TYPE_REFUSALS = ("Static parameter cannot be undeclared", "Wrong parameter type, expected")
 
 
 def examples(short: int, full: int = FULL_EXAMPLES) -> int:
@@ -145,3 +146,72 @@ def wait_until(condition: Any, timeout: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(0.05)
+
+
+# -- rcl_interfaces parameters of every type, for SetParameters ------------------------------
+def parameter_values() -> Any:
+    """A strategy of rcl_interfaces/ParameterValue of every type (NOT_SET included), with
+    out-of-range and non-finite numbers."""
+    from hypothesis import strategies as st
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+
+    floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
+        [1e308, -1e308, 0.0, -1.0, 1e-300])
+    ints = st.integers(-2**63, 2**63 - 1) | st.integers(-3, 20)
+    text = st.text(st.characters(min_codepoint=1, exclude_categories=["Cs"]), max_size=24)
+    T = ParameterType
+    return st.one_of(
+        st.just(ParameterValue(type=T.PARAMETER_NOT_SET)),
+        st.booleans().map(lambda v: ParameterValue(type=T.PARAMETER_BOOL, bool_value=v)),
+        ints.map(lambda v: ParameterValue(type=T.PARAMETER_INTEGER, integer_value=v)),
+        floats.map(lambda v: ParameterValue(type=T.PARAMETER_DOUBLE, double_value=v)),
+        text.map(lambda v: ParameterValue(type=T.PARAMETER_STRING, string_value=v)),
+        st.binary(max_size=8).map(lambda v: ParameterValue(
+            type=T.PARAMETER_BYTE_ARRAY, byte_array_value=[bytes([b]) for b in v])),
+        st.lists(st.booleans(), max_size=6).map(
+            lambda v: ParameterValue(type=T.PARAMETER_BOOL_ARRAY, bool_array_value=v)),
+        st.lists(ints, max_size=8).map(
+            lambda v: ParameterValue(type=T.PARAMETER_INTEGER_ARRAY, integer_array_value=v)),
+        st.lists(floats, max_size=8).map(
+            lambda v: ParameterValue(type=T.PARAMETER_DOUBLE_ARRAY, double_array_value=v)),
+        st.lists(text, max_size=4).map(
+            lambda v: ParameterValue(type=T.PARAMETER_STRING_ARRAY, string_array_value=v)))
+
+
+def parameter_lists(declared: list[str]) -> Any:
+    """Lists of 1..3 rcl_interfaces/Parameter: mostly the node's own names, some unknown."""
+    from hypothesis import strategies as st
+    from rcl_interfaces.msg import Parameter
+
+    names = st.sampled_from(declared) | st.text(
+        st.characters(min_codepoint=33, max_codepoint=126), min_size=1, max_size=20)
+    one = st.builds(lambda n, v: Parameter(name=n, value=v), names, parameter_values())
+    return st.lists(one, min_size=1, max_size=3)
+
+
+def check_set_parameters(ros: RosClient, client: Any, interface: str, params: list[Any],
+                         declared: list[str], alive: Any, timeout: float = 15.0) -> None:
+    """One SetParameters call: answered within ``timeout``, the node alive; a rejection's
+    reason names the parameter. Counts into ``interface``."""
+    from rcl_interfaces.srv import SetParameters
+
+    c = counts(interface)
+    c.tried += len(params)
+    response = ros.call(client, SetParameters.Request(parameters=params), timeout)
+    if response is None:
+        c.hangs += 1
+        raise AssertionError(f"{interface}: no answer in {timeout} s to {params}")
+    if not alive():
+        c.crashes += 1
+        raise AssertionError(f"{interface}: the node died after {params}")
+    assert len(response.results) == len(params)
+    for param, result in zip(params, response.results, strict=True):
+        # The nodes read their parameters at start-up: a run-time set is refused, never
+        # silently stored (nor, with NOT_SET, the parameter undeclared).
+        assert not result.successful, f"{interface} accepted {param}"
+        c.errors += 1
+        # rclpy's own refusals on a statically typed parameter (NOT_SET, another type) name
+        # none, but the allowed type; the result's position in the reply says which.
+        if param.name in declared and not result.reason.startswith(RCLPY_TYPE_REFUSALS):
+            assert param.name in result.reason, (
+                f"reason names no parameter: {result.reason!r} for {param}")

@@ -65,7 +65,8 @@ texts = st.one_of(
     st.tuples(st.just(_valid_text()), st.integers(0, 4000)).map(lambda a: a[0][: a[1]]),
     st.tuples(st.just(_valid_text()), st.integers(0, 4000), st.text(max_size=20)).map(
         lambda a: a[0][: a[1]] + a[2] + a[0][a[1]:]),
-    st.integers(1, 3000).map(lambda n: "[" * n + "]" * n),     # deep nesting
+    # Nesting: beyond Python's recursion limit it costs PyYAML ~2 s, so explicit examples only.
+    st.integers(1, 200).map(lambda n: "[" * n + "]" * n),
     st.integers(1, 3000).map(lambda n: "a: " * n + "1"))
 
 

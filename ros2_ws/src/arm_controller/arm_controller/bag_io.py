@@ -250,8 +250,24 @@ def _decode_fixed(store: Any, msgtype: str, raws: list[bytes], template: _Templa
     return np.array([convert(store.deserialize_cdr(r, msgtype)) for r in raws], dtype=float)
 
 
+class _NoDataError(ValueError):
+    """A readable bag without the arm's joint states."""
+
+
 def read_bag(bag_dir: Path) -> BagData:
-    """Read the arm topics of a rosbag2 bag (MCAP or sqlite3) with rosbags."""
+    """Read the arm topics of a rosbag2 bag (MCAP or sqlite3) with rosbags; a bag that cannot
+    be read raises ValueError naming it."""
+    try:
+        return _read_bag(bag_dir)
+    except _NoDataError:
+        raise
+    except Exception as exc:   # rosbags' readers and CDR decoders raise anything on damage
+        raise ValueError(f"cannot read the bag at {str(bag_dir)!r} ({type(exc).__name__}: "
+                         f"{exc}); a bag whose recorder was killed: try 'armctl bag recover'"
+                         ) from exc
+
+
+def _read_bag(bag_dir: Path) -> BagData:
     store = typestore()
     raws: dict[str, list[bytes]] = {JOINT_STATES: [], COMMANDS: [], STATUS: []}
     log_times: dict[str, list[int]] = {k: [] for k in raws}
@@ -264,7 +280,7 @@ def read_bag(bag_dir: Path) -> BagData:
             raws[conn.topic].append(bytes(raw))
             log_times[conn.topic].append(t_ns)
     if not raws[JOINT_STATES]:
-        raise ValueError(f"bag {str(bag_dir)!r} has no {JOINT_STATES} messages")
+        raise _NoDataError(f"bag {str(bag_dir)!r} has no {JOINT_STATES} messages")
     first: Any = store.deserialize_cdr(raws[JOINT_STATES][0], JOINT_STATE_TYPE)
     names = list(first.name)
     n = len(names)

@@ -32,8 +32,9 @@ from arm_model import ArmModel
 from arm_tools.node_main import run_node
 from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, serialize_canonical
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -108,9 +109,19 @@ class SwingupNode(Node):
         self._matched_at = math.inf
         self._gate = (self.create_timer(0.02, self._check_recorder)
                       if p["wait_for_recorder"] else None)
+        self._start_parameters = set(PARAMETERS) | {f"{name}.{key}" for key in defaults}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"controller {name!r} on {self.model.params.name} "
                                f"(active joints {list(self.model.active_joints)}), "
                                f"parameters {overrides or 'default'}")
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Parameters are read once at start-up: a change at run time is refused (a NOT_SET
+        value would undeclare it), naming the parameter and what it holds."""
+        reasons = [f"parameter {p.name} ({self.describe_parameter(p.name).description}): read "
+                   f"at start-up only; restart swingup with --ros-args -p {p.name}:=VALUE"
+                   for p in params if p.name in self._start_parameters]
+        return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
 
     def _declare(self, name: str, default: Any, text: str) -> Any:
         descriptor = ParameterDescriptor(description=text, dynamic_typing=True)

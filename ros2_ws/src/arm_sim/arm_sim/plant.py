@@ -200,6 +200,10 @@ class Plant:
                            f"(got {len(position)} and {len(velocity)})")
         q = _finite_floats(position, "position")
         dq = _finite_floats(velocity, "velocity")
+        # Beyond the divergence bound the first step would blow up (and the energy overflow).
+        if not all(abs(v) < _DIVERGED for v in q + dq):
+            raise SimError(f"set_state position and velocity must be finite with |value| < "
+                           f"{_DIVERGED:g} (got {list(q)} and {list(dq)})")
         self.state = q + dq
         self.diverged = False
 

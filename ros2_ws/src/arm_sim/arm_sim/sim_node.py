@@ -21,6 +21,7 @@ periods, state -> command latency. Everything that is not message translation li
 
 from __future__ import annotations
 
+import array
 import math
 import time
 from typing import Any
@@ -31,8 +32,9 @@ from arm_model import ArmModel
 from arm_tools.node_main import run_node
 from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -99,6 +101,8 @@ class SimNode(Node):
                     math.isfinite(p[name]) and p[name] >= 0):
                 raise SimError(f"parameter {name} must be a number >= 0 Hz (got {p[name]!r})")
         self.plant = Plant(ArmModel.from_source(p["model"]), config)
+        self._start_values = p
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.names = [f"joint{i + 1}" for i in range(self.plant.n)]
         self.lockstep = config.lockstep
         self.sim_stamps = self.lockstep or bool(p["publish_clock"])
@@ -196,6 +200,26 @@ class SimNode(Node):
         self._publish()
 
     # -- callbacks ------------------------------------------------------------------
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Parameters are read once at start-up: a change at run time is refused (a NOT_SET
+        value would undeclare it), with the range it breaks when it is out of range."""
+        reasons = []
+        for param in params:
+            if param.name not in PARAMETERS:
+                continue
+            value = param.value
+            value = list(value) if isinstance(value, array.array) else value
+            try:
+                config_from_parameters({**self._start_values, param.name: value}
+                                       ).validate(self.plant.model)
+                problem = ""
+            except (ValueError, TypeError) as exc:
+                problem = f"{exc}; "
+            reasons.append(f"parameter {param.name} ({PARAMETERS[param.name][1]}): {problem}"
+                           "read at start-up only; restart sim_node with "
+                           f"--ros-args -p {param.name}:=VALUE to change it")
+        return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
+
     def _on_timer(self) -> None:
         if self.paused:
             return

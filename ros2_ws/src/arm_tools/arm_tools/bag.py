@@ -59,7 +59,7 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from arm_tools import interfaces
 from arm_tools.errors import BagError, UnknownTypeError
@@ -249,7 +249,11 @@ class BagReader:
         try:
             self._reader = Reader(self.path)
             self._reader.open()
-        except (ReaderError, FileNotFoundError) as exc:
+            # Read what the metadata claims now, so a damaged value fails here, named.
+            self._summary = (self.start_time, self.end_time, self.message_count, self.topics())
+        # rosbags reports a damaged metadata.yaml or data file as ReaderError, or as whatever
+        # its parsers raise on it (KeyError, TypeError, struct.error, ...).
+        except Exception as exc:
             hint = "" if (self.path / "metadata.yaml").exists() or not self.path.is_dir() else (
                 " (no metadata.yaml: if its recorder crashed, try 'armctl bag recover')")
             raise BagError(f"cannot read the bag at {str(self.path)!r}: {exc}{hint}") from exc
@@ -285,7 +289,18 @@ class BagReader:
         """``(topic, t_ns, cdr_bytes)`` in time order."""
         wanted = set(topics) if topics is not None else None
         conns = [c for c in self._reader.connections if wanted is None or c.topic in wanted]
-        for conn, t_ns, data in self._reader.messages(connections=conns):
+        messages = self._reader.messages(connections=conns)
+        count = 0
+        while True:
+            try:
+                conn, t_ns, data = next(messages)
+            except StopIteration:
+                return
+            except Exception as exc:   # a damaged chunk: rosbags' decoders raise anything
+                raise BagError(f"the bag at {str(self.path)!r} is damaged after {count} "
+                               f"messages ({type(exc).__name__}: {exc}); 'armctl bag recover' "
+                               "copies what is readable") from exc
+            count += 1
             yield conn.topic, int(t_ns), bytes(data)
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any]]:

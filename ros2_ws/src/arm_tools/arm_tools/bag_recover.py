@@ -13,6 +13,7 @@ bag. ``armctl bag recover SRC -o DST`` runs it::
 
 from __future__ import annotations
 
+import contextlib
 import struct
 from collections.abc import Iterator
 from pathlib import Path
@@ -107,6 +108,12 @@ def recover(src: str | Path, dst: str | Path, storage: str = "mcap") -> int:
     with BagWriter(dst, storage=storage) as out:
 
         def handle(opcode: int, body: bytes) -> None:
+            # A record damaged on disk (bad string, unknown schema or channel id, a type no
+            # package defines) is skipped: the rest is still worth rescuing.
+            with contextlib.suppress(struct.error, UnicodeDecodeError, KeyError, ValueError):
+                _handle(opcode, body)
+
+        def _handle(opcode: int, body: bytes) -> None:
             nonlocal count
             cur = _Cursor(body)
             if opcode == OP_SCHEMA:

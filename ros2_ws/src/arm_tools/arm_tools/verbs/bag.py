@@ -162,7 +162,11 @@ def _play(args: argparse.Namespace) -> int:
                 # (tf2_msgs, no wheel here) is played wherever tf2_msgs is installed.
                 print(f"armctl bag play: skipping {name}: {exc}", file=sys.stderr, flush=True)
                 continue
-            publishers[name] = cli.node.create_publisher(msg_class, name, _play_qos(info))
+            try:
+                publishers[name] = cli.node.create_publisher(msg_class, name, _play_qos(info))
+            except Exception as exc:  # a damaged metadata.yaml: an invalid name or QoS
+                raise BagError(f"the bag at {args.bag!r} has topic {name!r}, which cannot be "
+                               f"published ({type(exc).__name__}: {exc})") from exc
         clock_pub = cli.node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers:
             n = args.wait_for_subscribers
