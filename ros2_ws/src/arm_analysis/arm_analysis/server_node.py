@@ -32,8 +32,9 @@ from arm_interfaces.srv import Controllability
 from arm_model import ArmParameters, load_model_source
 from arm_model.errors import ArmModelError
 from arm_tools.node_main import run_node
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from arm_analysis.fields import error_response_fields
 from arm_analysis.remote import (
@@ -47,6 +48,7 @@ from arm_analysis.remote import (
 from arm_analysis.worker import QueryWorker
 
 _CACHE_SIZE = 128
+_PARAMETERS = ("model", "models_dir", "max_links", "symbolic_budget_s", "warm_up")
 Key = tuple[str, ArmParameters, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
@@ -73,6 +75,7 @@ class ControllabilityServer(Node):
             description="answer the default query for `model` once at start-up, so the first "
             "request does not wait for the symbolic work (a few seconds)")).value
         self.default_params = self._default_model()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
         self.worker = QueryWorker()
         self.worker.start()      # it imports while the node comes up
@@ -82,6 +85,28 @@ class ControllabilityServer(Node):
             f"{self.models_dir or '(none: presets only)'}, max_links {self.limits.max_links}, "
             f"symbolic_budget_s {self.limits.symbolic_budget_s:g})")
         self._warm_timer = self.create_timer(0.1, self._warm_up) if warm else None
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Parameters are read once at start-up: a change at run time is refused (a NOT_SET
+        value would undeclare it), with the limit's range when the value is out of it."""
+        reasons = []
+        for param in params:
+            if param.name not in _PARAMETERS:
+                continue
+            problem = ""
+            if param.name in ("max_links", "symbolic_budget_s"):
+                limits = {"max_links": self.limits.max_links,
+                          "symbolic_budget_s": self.limits.symbolic_budget_s, param.name:
+                          param.value}
+                try:
+                    Limits(**limits)
+                except ValueError as exc:
+                    problem = f"{exc}; "
+            reasons.append(f"parameter {param.name} "
+                           f"({self.describe_parameter(param.name).description}): {problem}"
+                           "read at start-up only; restart controllability_server with "
+                           f"--ros-args -p {param.name}:=VALUE to change it")
+        return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
 
     def _default_model(self) -> ArmParameters:
         """The ``model`` parameter: operator configuration, so a path is allowed here (a
