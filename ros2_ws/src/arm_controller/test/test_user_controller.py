@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from importlib.util import find_spec
 from pathlib import Path
 
@@ -122,3 +125,87 @@ def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Pat
     assert good.returncode == 0, good.stdout + good.stderr
     assert json.loads((tmp_path / "good" / "summary.json").read_text())["controller"] == (
         "lai2011")
+
+
+@pytest.mark.ros
+def test_swingup_node_runs_the_installed_controller(user_env: dict[str, str],
+                                                    ros_env: dict[str, str],
+                                                    tmp_path: Path) -> None:
+    """``swingup -p controller:=my_pd_lqr -p my_pd_lqr.kd:=4.0`` on the graph with the sim
+    started near the upright: the status (seen in this process) names the controller in
+    ``balance`` for 2 s of state time, the sim's joint states carry its torque, and the arm
+    stays up."""
+    import rclpy
+    from arm_interfaces.msg import ControllerStatus
+    from arm_tools.launch import node_command
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
+
+    env = {**ros_env, "PYTHONPATH": user_env["PYTHONPATH"]}   # this test's ROS domain
+    logs = {name: tmp_path / f"{name}.log" for name in ("sim", "swingup")}
+    argv = {"sim": node_command("arm_sim", "sim_node", [
+                "--ros-args", "-p", "initial_state:=[0.05, -0.05, 0.03, 0.0, 0.0, 0.0]",
+                "-p", "torque_limits:=[30.0, 40.0]", "-p", "command_timeout:=0.0"]),
+            "swingup": node_command("arm_controller", "swingup", [
+                "--ros-args", "-p", "controller:=my_pd_lqr", "-p", "my_pd_lqr.kd:=4.0",
+                "-p", "torque_limits:=[30.0, 40.0]"])}
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node(f"user_controller_probe_{os.getpid()}", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    statuses: list[ControllerStatus] = []
+    states: list[JointState] = []
+    node.create_subscription(ControllerStatus, "/arm_controller/status", statuses.append,
+                             QoSProfile(depth=1000))
+    node.create_subscription(JointState, "/joint_states", states.append,
+                             QoSProfile(depth=1000))
+    try:
+        for name, command in argv.items():
+            with logs[name].open("w") as log:
+                procs[name] = subprocess.Popen(command, env=env, stdout=log,
+                                               stderr=subprocess.STDOUT,
+                                               start_new_session=True)
+
+        def stamp(msg: ControllerStatus) -> float:
+            return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+        def done() -> bool:
+            """2 s of state time in balance, and 100 states seen that carry its torque."""
+            up = [stamp(m) for m in statuses if m.mode == "balance"]
+            driven = sum(any(abs(e) > 1e-9 for e in m.effort) for m in states)
+            return len(up) > 1 and up[-1] - up[0] >= 2.0 and driven >= 100
+
+        deadline = time.monotonic() + 120
+        while not done():
+            for name, proc in procs.items():
+                assert proc.poll() is None, f"{name} exited:\n{logs[name].read_text()}"
+            assert time.monotonic() < deadline, (
+                f"no 2 s of balance with torque in 120 s ({len(statuses)} statuses, "
+                f"{len(states)} states):\n{logs['swingup'].read_text()}")
+            executor.spin_once(timeout_sec=0.05)
+        assert {m.controller for m in statuses} == {"my_pd_lqr"}
+        assert "controller 'my_pd_lqr'" in logs["swingup"].read_text()
+        assert "'kd': 4.0" in logs["swingup"].read_text()
+        last = states[-1]
+        upright = [abs(math.remainder(sum(last.position[:j + 1]), 2 * math.pi))
+                   for j in range(3)]
+        assert max(upright) < 0.2, last.position       # still balanced, not fallen
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
