@@ -28,6 +28,7 @@ import math
 import struct
 import time
 from collections import deque
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 JOINT_STATES = "/joint_states"
@@ -150,14 +151,20 @@ class Orderer:
         self._newest[topic] = max(stamp, self._newest.get(topic, stamp))
         heapq.heappush(self._heap, Item(stamp, TOPICS[topic][1], self._seq[topic], topic, data))
 
-    def safe_ns(self, now: float | None = None) -> int:
-        """Messages stamped before this are complete: no topic can still send an older one."""
+    def safe_ns(self, now: float | None = None, absent: Collection[str] = ()) -> int:
+        """Messages stamped before this are complete: no topic can still send an older one.
+
+        ``absent``: topics with no publisher on the graph (the caller asks the graph); one of
+        them that has sent nothing holds nothing back (a real-time sim without /clock would
+        otherwise keep ``margin_s`` of every topic in memory, lost if the recorder dies)."""
         now = time.monotonic() if now is None else now
         limit = self.latest
         for topic in TOPICS:
             newest = self._newest.get(topic)
             if newest is not None and now - self._arrived[topic] < self.stall_s:
                 limit = min(limit, newest)
+            elif newest is None and topic in absent:
+                continue
             else:   # silent so far, or stalled: it may be absent from the graph
                 limit = min(limit, self.latest - self.margin)
         return limit

@@ -8,8 +8,10 @@ processes or composed in one (``ros2 bag record --use-sim-time`` stamps with arr
 instead). The messages are recorded as received (``raw=True``); the graph's publishers zero
 their CDR padding (:mod:`arm_tools.wire`), which makes equal messages equal bytes. It stops by
 itself when balance was held for ``hold_s`` or at ``max_sim_time``; SIGINT writes what it has.
-Chunks are closed at every whole second of sim time (deterministic), and after one second of
-wall time without new data (a stalled or dying graph still has everything on disk).
+Chunks are closed at every quarter second of sim time (deterministic), and after one second of
+wall time without new data (a stalled or dying graph still has everything on disk). A SIGKILLed
+recorder loses what it held back plus up to a quarter second: ``armctl bag recover`` rescues the
+rest. A topic nobody publishes (no /clock from a real-time sim) holds nothing back.
 
 Foxglove-ready: the bag also holds ``/robot_description`` (std_msgs/String, the package's
 ``urdf/arm.urdf``, once at t = 0, recorded as offered transient-local, reliable, depth 1 like
@@ -62,6 +64,9 @@ TF = "/tf"
 ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                    reliability=ReliabilityPolicy.RELIABLE)
 TF_QOS = QoSProfile(depth=100)
+# Chunks close at multiples of this sim time (ns): bounds what a SIGKILL loses, keeps the
+# chunking (and the bytes of a lockstep bag) the same every run.
+FLUSH_NS = 250_000_000
 
 MESSAGE_TYPES: dict[str, type] = {
     "rosgraph_msgs/msg/Clock": Clock,
@@ -98,7 +103,10 @@ class RecorderNode(Node):
         self.bag = BagWriter(str(p["output"]), storage=str(p["storage"]),
                              flush_period_s=float("inf"))
         self.done = False
-        self._next_flush_ns = 1_000_000_000
+        self._next_flush_ns = FLUSH_NS
+        # Topics without a publisher at two graph checks in a row (0.25 s apart): absent.
+        self._absent: frozenset[str] = frozenset()
+        self._silent: frozenset[str] = frozenset()
         self._last_flush = self._last_write = time.monotonic()
         self.written = 0
         deep = QoSProfile(depth=10000)
@@ -133,7 +141,7 @@ class RecorderNode(Node):
             if item.stamp >= self._next_flush_ns:
                 self.bag.flush()
                 self._last_flush = time.monotonic()
-                self._next_flush_ns = (item.stamp // 1_000_000_000 + 1) * 1_000_000_000
+                self._next_flush_ns = (item.stamp // FLUSH_NS + 1) * FLUSH_NS
 
     def _write_tf(self, state: Item) -> None:
         """/tf of a written joint state, with its stamp (right after it in the bag)."""
@@ -156,7 +164,7 @@ class RecorderNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f"dropping a malformed message on {topic}: {exc}")
             return
-        safe = self.orderer.safe_ns()
+        safe = self.orderer.safe_ns(absent=self._absent)
         cutoff = self.rule.cutoff_ns()
         if cutoff is None or safe <= cutoff:
             self._write(self.orderer.release(until_ns=safe - 1))
@@ -169,6 +177,8 @@ class RecorderNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
+        silent = frozenset(t for t in TOPICS if self.count_publishers(t) == 0)
+        self._absent, self._silent = silent & self._silent, silent
         if not self.done and now - self._last_write >= 1.0 and self._last_write > self._last_flush:
             self.bag.flush()
             self._last_flush = now
