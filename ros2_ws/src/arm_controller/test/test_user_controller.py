@@ -1,7 +1,8 @@
 """Bring your own controller: the example package examples/my_controller, installed into a
-temporary directory (no network), is found through its entry point by ``armctl episode`` and
-``armctl sweep`` (also on Dask workers, which are separate processes), and a broken entry point
-is named in the error instead of breaking every controller."""
+temporary directory (no network), is found through its entry point by ``armctl episode``,
+``armctl sweep`` (also on Dask workers, which are separate processes), a benchmark category
+and the ``swingup`` node; a broken entry point is named in the error instead of breaking every
+controller."""
 
 from __future__ import annotations
 
@@ -97,6 +98,41 @@ def test_sweep_on_dask_workers_finds_the_installed_controller(user_env: dict[str
             for r in csv.DictReader((out / "sweep.csv").open())}
     assert rows[(0.0, 0.0)]["balanced"] == "1" and rows[(0.0, 0.0)]["final_mode"] == "balance"
     assert rows[(-3.142, 0.0)]["balanced"] == "0"
+
+
+# One benchmark category through the benchmark's own code, in a process that has only the
+# installed package (armctl benchmark robustness has no category option: the six categories
+# of --quick take about 2 minutes here with this unvectorized controller).
+_DELAY_CATEGORY = """
+import json, sys
+from arm_controller.benchmark.categories import BenchmarkSpec
+from arm_controller.benchmark.robustness import run_robustness, write_outputs
+from arm_model import ArmModel
+model = ArmModel.from_preset("lai2011_table1")
+result = run_robustness(model, "my_pd_lqr", {}, (30.0, 40.0), BenchmarkSpec.quick(),
+                        progress=False, categories=("delay",))
+write_outputs(sys.argv[1], result, model.params.name)
+print(json.dumps({"controller": result.controller, "fractions": result.fractions}))
+"""
+
+
+def test_benchmark_category_runs_the_installed_controller(user_env: dict[str, str],
+                                                          tmp_path: Path) -> None:
+    """The delay category of the quick benchmark (3 runs from the paper's x0, 0-40 ms): the
+    PD posture law is no swing-up, so nothing balances; its torque is applied (q1 = pi makes
+    kp (0 - pi) = -63 N m at t = 0: the peak |tau| is at least joint 1's 30 N m limit)."""
+    out = tmp_path / "bench"
+    run = subprocess.run([sys.executable, "-c", _DELAY_CATEGORY, str(out)], env=user_env,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    result = json.loads(run.stdout.strip().splitlines()[-1])
+    assert result == {"controller": "my_pd_lqr", "fractions": {"delay": 0.0}}
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    assert [r["category"] for r in rows] == ["delay"] * 3
+    assert len({r["value"] for r in rows}) == 3
+    assert all(r["success"] == "0" for r in rows)
+    assert all(float(r["max_tau"]) >= 30.0 - 1e-6 for r in rows), [r["max_tau"] for r in rows]
+    assert (out / "delay.png").stat().st_size > 0 and (out / "robustness.md").exists()
 
 
 def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Path) -> None:
