@@ -9,11 +9,12 @@ there. The mode is named ``"balance"``, which is what the project counts as bala
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 from arm_controller.base import Controller, ControllerError, ControllerStatus, Transition
+from arm_model import ArmModel
 from scipy.linalg import solve_continuous_are
 
 
@@ -22,12 +23,12 @@ class PdLqrController(Controller):
         "kp": 20.0, "kd": 5.0, "posture": None, "catch_angle": 0.5, "catch_energy": 1.0,
         "q_weight": 1.0, "r_weight": 1.0}
 
-    def __init__(self, model: Any, params: Mapping[str, Any] | None = None,
-                 torque_limits: Any = None) -> None:
+    def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,
+                 torque_limits: Sequence[float] | None = None) -> None:
         super().__init__(model, params, torque_limits)
         p, m = self.params, len(model.active_joints)
         for key in ("kp", "kd", "catch_angle", "catch_energy", "q_weight", "r_weight"):
-            if not isinstance(p[key], int | float) or not p[key] >= 0:
+            if isinstance(p[key], bool) or not isinstance(p[key], int | float) or not p[key] >= 0:
                 raise ControllerError(f"{key} must be a number >= 0 (got {p[key]!r})")
         self.posture = np.zeros(m) if p["posture"] is None else np.asarray(p["posture"], float)
         if self.posture.shape != (m,):
