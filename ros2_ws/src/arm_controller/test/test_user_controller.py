@@ -135,6 +135,33 @@ def test_benchmark_category_runs_the_installed_controller(user_env: dict[str, st
     assert (out / "delay.png").stat().st_size > 0 and (out / "robustness.md").exists()
 
 
+def test_entry_points_that_are_no_controller_are_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    """In process, with real EntryPoint objects: an import error, a function and the abstract
+    base class are each skipped with a warning and named when asked for."""
+    from importlib.metadata import EntryPoint
+
+    from arm_controller import base
+
+    group = base.ENTRY_POINT_GROUP
+    fake = {"gone": EntryPoint("gone", "no_such_module_here:Law", group),
+            "func": EntryPoint("func", "json:dumps", group),
+            "abstract": EntryPoint("abstract", "arm_controller.base:Controller", group),
+            "lai2011": EntryPoint("lai2011", "arm_controller.lai2011:Lai2011Controller", group)}
+    monkeypatch.setattr(base, "_entry_points", lambda: dict(fake))
+    monkeypatch.setattr(base, "_BROKEN", {})
+    monkeypatch.setattr(base, "_WARNED", set())
+    with pytest.warns(RuntimeWarning) as caught:
+        names = base.controller_names()
+    assert "lai2011" in names and not {"gone", "func", "abstract"} & set(names)
+    assert len(caught) == 3
+    for name, why in [("gone", "No module named 'no_such_module_here'"),
+                      ("func", "is not a subclass of arm_controller.base.Controller"),
+                      ("abstract", "does not implement ['compute', 'status']")]:
+        with pytest.raises(base.ControllerError, match=f"'{name}'") as error:
+            base.controller_class(name)
+        assert why in str(error.value)
+
+
 def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Path) -> None:
     """A package whose entry point cannot be imported: using it is exit 2 naming the entry
     point and the cause; every other controller still runs (with a warning)."""
