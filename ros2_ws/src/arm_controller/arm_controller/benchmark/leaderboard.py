@@ -116,8 +116,9 @@ def markdown(table: Sequence[dict[str, Any]], model: ArmModel, spec: BenchmarkSp
              "Nominal metrics (double_pendulum's set and definitions, 3 links: "
              "docs/benchmark.md); RealAI = score v2 with the simulation leaderboard's weights "
              "and norms. Robustness: success fraction per category, score = their mean.", ""]
-    head = ["controller", "success", "swing-up time [s]", "energy [J]", "max τ [N m]",
-            "∫|τ| [N m s]", "τ cost [N² m² s]", "τ smoothness [N m]", "velocity cost",
+    head = ["controller", "success", "swing-up time [s]", "energy [J]", "max \\|τ\\| [N m]",
+            "∫\\|τ\\| dt [N m s]", "τ cost [N² m² s]", "τ smoothness [N m]",
+            "velocity cost [rad² / s]",
             "RealAI v2", *CATEGORIES, "robustness score", "wall time [s]"]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in table:
@@ -129,7 +130,13 @@ def markdown(table: Sequence[dict[str, Any]], model: ArmModel, spec: BenchmarkSp
         cells += [f"{robust.fractions[c]:.3f}" for c in CATEGORIES]
         cells += [f"**{robust.score:.3f}**", f"{row['wall_time']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Per-controller reports (success against each swept value, per-run CSV; "
+    lines += ["", "Robustness wall time per controller: " + ", ".join(
+        f"`{row['entry'].label}` {row['robustness'].wall_time:.0f} s "
+        f"({row['robustness'].runs} runs)" for row in table)
+        + " (budget for a full run: 30 min; double_pendulum: 1-6 h per controller).", "",
+        "`success` is the nominal run. A controller that does not balance from x0 within the "
+        "run scores 0 in every robustness category by construction.", ""]
+    lines += ["Per-controller reports (success against each swept value, per-run CSV; "
               "written by the same command, not committed): "
               + ", ".join(f"`{row['dir']}/robustness.md`" for row in table), "",
               "For scale, double_pendulum's acrobot TVLQR (its own arm, 6 N m, its axes): "
