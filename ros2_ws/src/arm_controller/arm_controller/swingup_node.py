@@ -15,7 +15,9 @@ commands and the status (plus half a second), so a lockstep bag holds every comm
 
 Parameters: ``model``, ``controller``, ``torque_limits``, ``status_rate_hz``,
 ``compute_time_in_status``, ``wait_for_recorder`` and every parameter of the chosen controller
-as ``<controller>.<name>`` (e.g. ``lai2011.eta1``), with the controller's defaults.
+as ``<controller>.<name>`` (e.g. ``lai2011.eta1``), with the controller's defaults. Any
+controller an installed package declares in the entry-point group ``arm_controller.controllers``
+works the same way (``-p controller:=my_pd_lqr -p my_pd_lqr.kd:=4.0``, examples/my_controller).
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ from arm_controller.base import Controller, make_controller
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "model": ("lai2011_table1", "the controller's nominal model: preset name or YAML path"),
-    "controller": ("lai2011", "registered controller name (arm_controller.base)"),
+    "controller": ("lai2011", "controller name: built-in or an installed package's entry "
+                   "point (group arm_controller.controllers)"),
     "torque_limits": ([], "controller saturation per active joint (N m); empty = none"),
     "status_rate_hz": (50.0, "status rate in state time (Hz), besides every transition"),
     "compute_time_in_status": (True, "false writes 0: lockstep bags become bit-identical"),
