@@ -59,9 +59,16 @@ def _armctl(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]
                           timeout=600)
 
 
-def test_example_is_not_installed_here() -> None:
-    # what the other tests show comes from the installed copy, not from the test process
-    assert find_spec("my_controller") is None
+def test_the_installed_copy_is_the_one_found(user_env: dict[str, str]) -> None:
+    code = ("from importlib.metadata import entry_points; import my_controller; "
+            "print(my_controller.__file__); "
+            "print([e.value for e in entry_points(group='arm_controller.controllers') "
+            "if e.name == 'my_pd_lqr'])")
+    out = subprocess.run([sys.executable, "-c", code], env=user_env, capture_output=True,
+                         text=True, check=True, timeout=120).stdout.splitlines()
+    target = user_env["PYTHONPATH"].split(os.pathsep)[0]
+    assert out[0].startswith(target)                  # not the source tree, not the venv
+    assert out[1] == "['my_controller:PdLqrController']"
 
 
 def test_episode_balances_with_the_installed_controller(user_env: dict[str, str],
