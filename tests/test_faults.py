@@ -83,6 +83,11 @@ def _answers(probe: Probe, timeout_s: float = 120.0) -> int:
         probe.node.destroy_client(client)
 
 
+def _alive(nodes: Nodes, *names: str) -> None:
+    for name in names:
+        assert nodes.procs[name].poll() is None, f"{name} died:\n{nodes.log(name)}"
+
+
 def _read_bag(bag: Path) -> dict[str, list[tuple[int, Any]]]:
     """Every message of the bag, decoded by rosbags alone (types from the bag's schemas)."""
     from rosbags.rosbag2 import Reader
@@ -101,9 +106,9 @@ def _read_bag(bag: Path) -> dict[str, list[tuple[int, Any]]]:
 
 
 def watchdog_gap(states: list[tuple[int, Any]], commands: list[tuple[int, Any]],
-                 after_ns: int) -> tuple[int, int, list[float]]:
-    """(gap by the sim's stamps, gap by the recorder's command stamp, the last command) of the
-    first watchdog trip after ``after_ns`` in a bag.
+                 after_ns: int) -> tuple[int, int, list[float], list[float]]:
+    """(gap by the sim's stamps, gap by the recorder's command stamp, the last command, the
+    torque the sim held) of the first watchdog trip after ``after_ns`` in a bag.
 
     The sim applies a command from the step after it arrived until ``command_timeout`` later,
     so the torque of the last command before the trip is on a run of consecutive states; the
@@ -125,7 +130,7 @@ def watchdog_gap(states: list[tuple[int, Any]], commands: list[tuple[int, Any]],
     arrived_after = _stamp(ordered[first][1]) - PERIOD_NS
     last_cmd_t, last_cmd = max(((t, m) for t, m in commands if t <= zero_at),
                                key=lambda c: c[0])
-    return zero_at - arrived_after, zero_at - last_cmd_t, list(last_cmd.data)
+    return zero_at - arrived_after, zero_at - last_cmd_t, list(last_cmd.data), held
 
 
 def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -> None:
@@ -143,6 +148,7 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     swingup_killed = time.time_ns()
     nodes.kill("swingup")
     nodes.wait_for_log("sim", "watchdog:", 30)
+    _alive(nodes, "sim", "server", "recorder")
     assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in probe.fresh_states(200, 30))
     assert _answers(probe) == 1
     nodes.start("swingup", "arm_controller", "swingup", LIMITS)
@@ -152,14 +158,14 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     # -- controllability_server: the control loop does not notice; a restart answers.
     nodes.kill("server")
     assert _driven(probe.fresh_states(300, 30), 300)
+    _alive(nodes, "sim", "swingup", "recorder")
     nodes.start("server", "arm_analysis", "controllability_server")
     retries = _answers(probe) - 1    # waits for the service (discovery) like any client
 
     # -- sim_node: the controller, server and recorder go on; a restarted sim is driven.
     nodes.kill("sim")
     time.sleep(1.0)
-    for name in ("swingup", "server", "recorder"):
-        assert nodes.procs[name].poll() is None, nodes.log(name)
+    _alive(nodes, "swingup", "server", "recorder")
     assert _answers(probe) == 1
     nodes.start("sim", "arm_sim", "sim_node", f"command_timeout:={COMMAND_TIMEOUT_S}", LIMITS,
                 f"rate_hz:={RATE_HZ}")
@@ -171,6 +177,7 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     recorder_killed = time.time_ns()
     nodes.kill("recorder")
     assert _driven(probe.fresh_states(300, 30), 300)
+    _alive(nodes, "sim", "swingup", "server")
     assert _answers(probe) == 1
     rescued = tmp_path / "rescued"
     result = subprocess.run([*ARMCTL, "bag", "recover", str(bag), "-o", str(rescued)],
@@ -182,7 +189,7 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     lost_s = (recorder_killed - states[-1][0]) * 1e-9
 
     # The watchdog trip after the swingup's kill, from the recovered bag.
-    sim_gap, recorder_gap, last = watchdog_gap(states, commands, swingup_killed - 10**9)
+    sim_gap, recorder_gap, last, held = watchdog_gap(states, commands, swingup_killed - 10**9)
     bound = COMMAND_TIMEOUT_S * 1e9 + 2 * PERIOD_NS
     print(f"\nfaults: watchdog gap {sim_gap * 1e-6:.3f} ms by the sim's stamps "
           f"({recorder_gap * 1e-6:.3f} ms from the recorder's stamp of the last command), "
@@ -192,8 +199,6 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     # Sim stamps are whole periods: no tolerance beyond one ns of integer rounding.
     assert sim_gap <= bound + 1, (sim_gap, bound)
     # The last recorded command is the one whose torque the sim held (clipped to the limits).
-    held = next(list(m.effort) for t, m in reversed(states)
-                if t < swingup_killed and any(e != 0.0 for e in m.effort))
     assert [held[0], held[2]] == [max(-30.0, min(30.0, last[0])),
                                   max(-40.0, min(40.0, last[1]))], (held, last)
     assert lost_s <= 1.0, lost_s

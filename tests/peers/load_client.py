@@ -23,6 +23,7 @@ from typing import Any
 
 import rclpy
 from arm_interfaces.srv import Controllability
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -43,6 +44,7 @@ def main(argv: list[str]) -> int:
     count, seed = int(argv[0]), int(argv[1])
     rclpy.init()
     node = Node(f"load_client_{seed}")
+
     out: dict[str, Any] = {"sent": 0, "answered": 0, "failed": 0, "lost": 0, "latency_s": []}
     try:
         client = node.create_client(Controllability, "/arm_analysis/controllability",
@@ -54,7 +56,14 @@ def main(argv: list[str]) -> int:
             start = time.monotonic()
             future = client.call_async(request(k, seed))
             out["sent"] += 1
-            rclpy.spin_until_future_complete(node, future, timeout_sec=WAIT_S)
+            # A fresh executor per request: one kept across requests (the global one too)
+            # spins more tasks per request the longer it runs (cProfile: ~900 spin_once calls
+            # per request after 600; 60 ms a request after 1000, the server idle).
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            executor.spin_until_future_complete(future, timeout_sec=WAIT_S)
+            executor.remove_node(node)
+            executor.shutdown()
             if not future.done():
                 out["lost"] += 1
                 out.setdefault("lost_index", []).append(k)
