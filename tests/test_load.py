@@ -1,6 +1,6 @@
 """The graph under load (issue 12, item 4), each client and subscriber its own process.
 
-* 8 concurrent clients x LOAD_REQUESTS (default 50; the bench runs 500) mixed requests on
+* 8 concurrent clients x LOAD_REQUESTS (default 500) mixed requests on
   /arm_analysis/controllability (even: the cached default query; odd: a linear test at a
   configuration nobody asked before): every request answered, p50/p99 printed (``-s``);
 * sim_node at 1 kHz with graph_recorder and 5 extra /joint_states subscribers: missed periods
@@ -30,8 +30,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 PEERS = Path(__file__).parent / "peers"
 CLIENTS = 8
-# 8 x 500 (issue 12) takes minutes on a loaded 2-core runner: bench/bench_load.py runs it.
-REQUESTS = int(os.environ.get("LOAD_REQUESTS", "50"))
+REQUESTS = int(os.environ.get("LOAD_REQUESTS", "500"))     # issue 12: 8 x 500 (~10-20 s)
 SUBSCRIBERS = 5
 WINDOW_S = 8.0
 
