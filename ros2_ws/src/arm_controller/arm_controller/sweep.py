@@ -82,7 +82,8 @@ class SweepGrid:
 class BatchResult:
     """Per-trajectory metrics of a batch run (arrays of leading size B).
 
-    The double_pendulum leaderboard metrics (``arm_controller.benchmark.metrics`` has the
+    The double_pendulum leaderboard metrics (NaN unless ``simulate_batch(metrics=True)``;
+    ``arm_controller.benchmark.metrics`` has the
     definitions on recorded trajectories; these are the same sums accumulated online over the
     K + 1 control samples, with the controller's command u and the true state x):
     ``swingup_time`` the start of the last stretch with the tip above 0.9 of the arm's reach
@@ -220,7 +221,8 @@ class _RowPlants:
 
 def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeConfig,
                    plant: PlantOptions | Sequence[PlantOptions] | None = None,
-                   progress: Any = None, hold: float = 0.0) -> BatchResult:
+                   progress: Any = None, hold: float = 0.0,
+                   metrics: bool = False) -> BatchResult:
     """Closed loop for every row of x0 (B, 2N) at once. ``progress(n_steps)`` is called every
     100 control steps when given.
 
@@ -228,7 +230,9 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     plant parameters, friction, noise streams, motor lag, delay and perturbations, and a
     noisy row draws the same noise as ``episode.simulate`` with its seed). ``hold`` (s): the
     result's ``held_balanced`` requires the balanced criterion at every control sample of the
-    last ``hold`` seconds (0 = the final sample only, as ``balanced``).
+    last ``hold`` seconds (0 = the final sample only, as ``balanced``). ``metrics``: accumulate
+    the leaderboard metrics (BatchResult docstring; NaN otherwise: they cost about as much
+    per step as a plain sweep's own bookkeeping).
     """
     plant = plant or PlantOptions()
     n = model.n
@@ -281,17 +285,17 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         meas = x + noise if noise is not None else x
         command = law.compute(t, meas[:, :n], meas[:, n:])
         q, dq = x[:, :n], x[:, n:]
-        # metrics on the command and the true state
-        tip = np.cos(np.cumsum(q, axis=1)) @ lengths
-        up = tip > reach
-        up_since = np.where(up, np.where(np.isnan(up_since), t, up_since), np.nan)
-        if k > 0:
-            d = command - last_command
-            diff_count += 1
-            delta = d - diff_mean
-            diff_mean += delta / diff_count
-            diff_m2 += delta * (d - diff_mean)
-        last_command = np.array(command, dtype=float)
+        if metrics:     # on the command and the true state
+            tip = np.cos(np.cumsum(q, axis=1)) @ lengths
+            up = tip > reach
+            up_since = np.where(up, np.where(np.isnan(up_since), t, up_since), np.nan)
+            if k > 0:
+                d = command - last_command
+                diff_count += 1
+                delta = d - diff_mean
+                diff_mean += delta / diff_count
+                diff_m2 += delta * (d - diff_mean)
+            last_command = np.array(command, dtype=float)
         if n == 3 and k >= hold_from:
             err = np.asarray(model.energy(q, dq) - model.upright_energy, dtype=np.float64)
             held &= law.mode_of("balance") & in_balance_region(q, err, region)
@@ -314,9 +318,10 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         if k == steps:
             break
         integral += applied * applied * control_dt
-        integ_tau += np.abs(last_command).sum(axis=1) * control_dt
-        tau_cost += (last_command * last_command).sum(axis=1) * control_dt
-        velocity_cost += (dq * dq).sum(axis=1) * control_dt
+        if metrics:
+            integ_tau += np.abs(last_command).sum(axis=1) * control_dt
+            tau_cost += (last_command * last_command).sum(axis=1) * control_dt
+            velocity_cost += (dq * dq).sum(axis=1) * control_dt
         tau[:, active] = applied
         rows.perturbation(t, tau)
         previous = x
@@ -329,7 +334,8 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
                 x = rk4_step(sim_model, x, tau, config.dt)
         if rows.pulses.size:
             tau[:] = 0.0        # the pulses were added on top of the scattered torques
-        energy += np.abs((x[:, active] - previous[:, active]) * last_command).sum(axis=1)
+        if metrics:
+            energy += np.abs((x[:, active] - previous[:, active]) * last_command).sum(axis=1)
         bad = ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGED), axis=1)
         if np.any(bad | diverged):
             diverged |= bad
@@ -347,6 +353,9 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     names = np.array([law.mode_names[i] if i >= 0 else "" for i in law.modes.tolist()])
     smooth = (np.sqrt(diff_m2 / diff_count).sum(axis=1) if diff_count
               else np.zeros(batch))
+    swingup = np.where(np.isnan(up_since), steps * control_dt, up_since)
+    if not metrics:
+        swingup = energy = integ_tau = tau_cost = smooth = velocity_cost = nan.copy()
     return BatchResult(
         x0=np.asarray(x0, dtype=float), balanced=balanced,
         time_to_balance=np.where(balanced, last_balance, np.nan),
@@ -357,9 +366,8 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         final_state=np.concatenate([wrap(q), dq], axis=1), final_energy_error=err,
         final_mode=names, diverged=diverged, transition_count=law.transition_count.copy(),
         vectorized=not isinstance(law, LoopBatchLaw), wall_time=wall,
-        held_balanced=held & balanced, swingup_time=np.where(np.isnan(up_since),
-                                                             steps * control_dt, up_since),
-        energy=energy, integ_tau=integ_tau, tau_cost=tau_cost, tau_smoothness=smooth,
+        held_balanced=held & balanced, swingup_time=swingup, energy=energy,
+        integ_tau=integ_tau, tau_cost=tau_cost, tau_smoothness=smooth,
         velocity_cost=velocity_cost)
 
 

@@ -66,7 +66,7 @@ def test_batch_online_metrics_match_the_recorded_episode() -> None:
                                    episode.commands, [k.length for k in model.params.links],
                                    [0, 2])
     law = make_batch_law("lai2011", model, 1, params, (30, 40))
-    batch = simulate_batch(model, law, np.array([x0]), config, [plant])
+    batch = simulate_batch(model, law, np.array([x0]), config, [plant], metrics=True)
     online = {"swingup_time": batch.swingup_time[0], "energy": batch.energy[0],
               "max_tau": float(np.max(batch.peak_effort[0])), "integ_tau": batch.integ_tau[0],
               "tau_cost": batch.tau_cost[0], "tau_smoothness": batch.tau_smoothness[0],

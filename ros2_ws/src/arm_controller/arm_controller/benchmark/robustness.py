@@ -55,7 +55,7 @@ def run_chunk(chunk: RobustnessChunk) -> list[dict[str, Any]]:
     law = make_batch_law(chunk.controller, chunk.model, batch, chunk.params, chunk.limits)
     x0 = np.tile(np.asarray(chunk.x0, dtype=float), (batch, 1))
     result = simulate_batch(chunk.model, law, x0, chunk.config,
-                            [c.plant for c in chunk.cases], hold=chunk.hold)
+                            [c.plant for c in chunk.cases], hold=chunk.hold, metrics=True)
     rows = []
     for i, case in enumerate(chunk.cases):
         rows.append({
