@@ -206,7 +206,13 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     stamps = [t for t, _ in states]
     assert stamps == sorted(stamps)
 
-    # -- a restarted recorder records the running graph.
+    # -- a restarted recorder records the running graph. Started once the dead one has left
+    # the graph (its participant's lease ran out): a recorder started earlier once received
+    # nothing in 90 s (Fast DDS reuses the dead participant's id and shared-memory port).
+    deadline = time.monotonic() + 90
+    while "graph_recorder" in probe.node.get_node_names():
+        assert time.monotonic() < deadline, "the SIGKILLed recorder is still on the graph"
+        probe.executor.spin_once(timeout_sec=0.2)
     bag2 = tmp_path / "bag2"
     nodes.start("recorder2", "arm_bringup", "graph_recorder", f"output:={bag2}", "hold_s:=0.0",
                 "max_sim_time:=0.0", "pair_commands:=false", "tf_rate_hz:=0.0")
