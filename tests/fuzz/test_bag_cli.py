@@ -200,6 +200,7 @@ def check_outcome(verb: str, code: int | None, stderr: str, damage: Damage) -> N
 @example(verb="play", damage=Damage("metadata_key", 0.265625, text=""))  # a topic named ''
 @example(verb="info", damage=Damage("metadata_key", 0.5, text=""))       # a count of ''
 @example(verb="recover", damage=Damage("flip", 0.9375, b"\x00"))       # a damaged string
+@example(verb="info", damage=Damage("metadata_key", 0.0703125, text=""))  # close() fails
 def test_bag_verbs(valid_bag: Path, cached_parser: None,
                    tmp_path_factory: pytest.TempPathFactory, verb: str, damage: Damage) -> None:
     work = tmp_path_factory.getbasetemp() / "bagw"

@@ -36,6 +36,7 @@ QoS: ``to_bag_qos(QoSProfile) -> rosbags Qos`` and ``from_bag_qos(Qos) -> QoSPro
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -312,7 +313,10 @@ class BagReader:
             yield topic, t_ns, deserialize_message(data, classes[topic])
 
     def close(self) -> None:
-        self._reader.close()
+        # rosbags' close trips over some damaged metadata (AttributeError); what was read
+        # stands, and the error that matters was raised while reading.
+        with contextlib.suppress(Exception):
+            self._reader.close()
 
     def __enter__(self) -> BagReader:
         return self
