@@ -225,7 +225,9 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
         assert time.monotonic() < deadline, f"the restarted recorder wrote nothing:\n" \
                                             f"{nodes.log('recorder2')}"
         time.sleep(0.2)
-    probe.fresh_states(1000, 60)
+    # Endpoints of a node started into a busy graph match one by one (SEDP): in one run the
+    # commands came 3 s after the states. A few seconds more of the whole graph.
+    probe.fresh_states(6000, 90)
     codes = nodes.stop()
     assert all(code == 0 for name, code in codes.items() if name != "recorder"), codes
     again = _read_bag(bag2)
