@@ -5,9 +5,12 @@
 Answers every /joint_states with the command [0.5, -0.5] on /effort_controller/commands,
 except state number LATE_INDEX (counted from the first received): that one is answered with
 [7.0, -7.0] only DELAY_S of wall time later (a timer, so the node keeps receiving), and the
-states that arrive meanwhile are not answered. Afterwards it answers every state again, for
-RESUME_S s. Prints one JSON object: the late state's stamp, the stamps received while it
-waited, the first stamp whose effort shows the late command, and the states after it.
+states that arrive meanwhile are not answered. Nor are the states after it until one shows the
+late torque: the sim keeps only the newest command (keep last 1, the ros2_control
+convention), so an answer to a stale state sent right behind the late command could replace
+it. From there it answers every state again, for RESUME_S s. Prints one JSON object: the
+late state's stamp, the stamps received while it waited, the first stamp whose effort shows
+the late command, and the states after it.
 """
 
 from __future__ import annotations
@@ -35,13 +38,13 @@ def main(argv: list[str]) -> int:
     pub = node.create_publisher(Float64MultiArray, "/effort_controller/commands", 10)
     out: dict[str, Any] = {"late_stamp_ns": None, "during_wait": [], "late_sent_wall": None,
                            "applied_stamp_ns": None, "after": 0, "received": 0}
-    state: dict[str, Any] = {"waiting": False, "resumed_at": None}
+    state: dict[str, Any] = {"waiting": False, "sent": False, "resumed_at": None}
 
     def send_late() -> None:
         timer.cancel()
         pub.publish(Float64MultiArray(data=LATE))
         state["waiting"] = False
-        state["resumed_at"] = time.monotonic()
+        state["sent"] = True
         out["late_sent_wall"] = time.monotonic() - waited_from[0]
 
     timer = node.create_timer(delay, send_late, autostart=False)
@@ -54,9 +57,12 @@ def main(argv: list[str]) -> int:
         if state["waiting"]:
             out["during_wait"].append(stamp)
             return
-        if out["late_stamp_ns"] is not None and out["applied_stamp_ns"] is None \
-                and list(msg.effort) == [LATE[0], 0.0, LATE[1]]:
+        if state["sent"] and out["applied_stamp_ns"] is None:
+            if list(msg.effort) != [LATE[0], 0.0, LATE[1]]:
+                out["before_applied"] = out.get("before_applied", 0) + 1
+                return
             out["applied_stamp_ns"] = stamp
+            state["resumed_at"] = time.monotonic()
         if state["resumed_at"] is not None:
             out["after"] += 1
         if index == late_index:
