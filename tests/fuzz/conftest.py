@@ -27,10 +27,11 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
         return
     write = terminalreporter.write_line
     terminalreporter.section(f"fuzz counts (profile {PROFILE})")
-    header = f"{'interface':<40} {'tried':>8} {'errors':>8} {'crashes':>8} {'hangs':>6} " \
+    width = max(len("interface"), *map(len, COUNTS))
+    header = f"{'interface':<{width}} {'tried':>8} {'errors':>8} {'crashes':>8} {'hangs':>6} " \
              f"{'non-finite':>10}"
     write(header)
     write("-" * len(header))
     for name, c in sorted(COUNTS.items()):
-        write(f"{name:<40} {c.tried:>8} {c.errors:>8} {c.crashes:>8} {c.hangs:>6} "
+        write(f"{name:<{width}} {c.tried:>8} {c.errors:>8} {c.crashes:>8} {c.hangs:>6} "
               f"{c.nonfinite:>10}")
