@@ -114,7 +114,8 @@ def service_load(clients: int, requests: int, tmp: Path) -> dict[str, Any]:
             "max_ms": max(latencies) * 1e3}
 
 
-def _bag_holes(bag: Path) -> tuple[int, int]:
+def joint_state_holes(bag: Path) -> tuple[int, int]:
+    """(holes, states) in the recorded /joint_states stamps (rosbags only; 1 ms periods)."""
     from rosbags.rosbag2 import Reader
 
     with Reader(bag) as reader:
@@ -147,7 +148,7 @@ def sim_load(window_s: float, subscribers: int, tmp: Path) -> dict[str, Any]:
     if match is None:
         raise RuntimeError(f"no statistics line in {tmp / 'sim.log'}")
     steps, late, skipped = int(match[1]), int(match[4]), int(match[5])
-    bag_holes, bag_states = _bag_holes(tmp / "bag")
+    bag_holes, bag_states = joint_state_holes(tmp / "bag")
     holes = max([r["holes"] for r in results] + [bag_holes])
     periods = steps + skipped
     return {"periods": periods, "skipped": skipped, "late": late, "holes": holes,

@@ -25,7 +25,7 @@ import pytest
 from arm_interfaces.srv import Controllability
 
 from tests.conftest import Nodes
-from tests.test_graph import Probe
+from tests.test_graph import Probe, read_bag_with_rosbags
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -86,23 +86,6 @@ def _answers(probe: Probe, timeout_s: float = 120.0) -> int:
 def _alive(nodes: Nodes, *names: str) -> None:
     for name in names:
         assert nodes.procs[name].poll() is None, f"{name} died:\n{nodes.log(name)}"
-
-
-def _read_bag(bag: Path) -> dict[str, list[tuple[int, Any]]]:
-    """Every message of the bag, decoded by rosbags alone (types from the bag's schemas)."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    out: dict[str, list[tuple[int, Any]]] = {}
-    with Reader(bag) as reader:
-        for conn in reader.connections:
-            if conn.msgtype not in store.types:
-                store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        for conn, t_ns, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(
-                (t_ns, store.deserialize_cdr(raw, conn.msgtype)))
-    return out
 
 
 def watchdog_gap(states: list[tuple[int, Any]], commands: list[tuple[int, Any]],
@@ -183,7 +166,7 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     result = subprocess.run([*ARMCTL, "bag", "recover", str(bag), "-o", str(rescued)],
                             env=nodes.env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
-    recovered = _read_bag(rescued)
+    recovered = read_bag_with_rosbags(rescued)
     states = recovered["/joint_states"]
     commands = recovered["/effort_controller/commands"]
     lost_s = (recorder_killed - states[-1][0]) * 1e-9
@@ -230,7 +213,7 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
     probe.fresh_states(6000, 90)
     codes = nodes.stop()
     assert all(code == 0 for name, code in codes.items() if name != "recorder"), codes
-    again = _read_bag(bag2)
+    again = read_bag_with_rosbags(bag2)
     assert len(again["/joint_states"]) >= 1000 and len(again["/effort_controller/commands"]) > 0
 
 

@@ -128,7 +128,7 @@ def _finish(proc: subprocess.Popen[str], timeout: float) -> str:
     return out
 
 
-def _read_bag_with_rosbags(bag: Path) -> dict[str, list[tuple[int, Any]]]:
+def read_bag_with_rosbags(bag: Path) -> dict[str, list[tuple[int, Any]]]:
     """Every message of the bag, decoded by rosbags only (types from the bag's own schemas)."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -274,7 +274,7 @@ def test_graph_swings_up_to_balance_in_lockstep(ros_env: dict[str, str], tmp_pat
     for png in ("energy_torques.png", "angles.png", "modes.png"):
         assert (out / png).stat().st_size > 10_000
 
-    bag = _read_bag_with_rosbags(out / "bag")
+    bag = read_bag_with_rosbags(out / "bag")
     assert bag["__types__"][0][1] == {
         "/clock": "rosgraph_msgs/msg/Clock",
         "/joint_states": "sensor_msgs/msg/JointState",

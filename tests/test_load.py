@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import os
 import re
@@ -24,6 +23,7 @@ from typing import Any
 
 import pytest
 
+from bench.bench_load import joint_state_holes  # the bench's definition of a hole
 from tests.conftest import Nodes
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -99,17 +99,6 @@ def _missed(sim_log: str, counters: list[dict[str, Any]], bag_holes: int,
     return skipped + holes, steps + skipped, skipped
 
 
-def _bag_holes(bag: Path) -> tuple[int, int]:
-    """(holes, states) in the recorded /joint_states stamps (rosbags only)."""
-    from rosbags.rosbag2 import Reader
-
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == "/joint_states"]
-        stamps = [t for _, t, _ in reader.messages(connections=conns)]
-    holes = sum(max(0, round((b - a) / 1e6) - 1) for a, b in itertools.pairwise(stamps))
-    return holes, len(stamps)
-
-
 def test_sim_at_1khz_with_recorder_and_5_subscribers(nodes: Nodes, ros_env: dict[str, str],
                                                      tmp_path: Path) -> None:
     bag = tmp_path / "bag"
@@ -124,7 +113,7 @@ def test_sim_at_1khz_with_recorder_and_5_subscribers(nodes: Nodes, ros_env: dict
     results = [_result(c, WINDOW_S + 120) for c in counters]
     codes = nodes.stop()
     assert codes == {"recorder": 0, "sim": 0}, codes
-    bag_holes, bag_states = _bag_holes(bag)
+    bag_holes, bag_states = joint_state_holes(bag)
     missed, periods, skipped = _missed(nodes.log("sim"), results, bag_holes)
     stats = re.findall(r"\d+ steps .*", nodes.log("sim"))[-1]
     print(f"\n1 kHz sim + recorder + {SUBSCRIBERS} subscribers: {missed} missed of {periods} "

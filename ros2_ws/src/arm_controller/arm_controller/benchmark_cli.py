@@ -14,9 +14,8 @@ from pathlib import Path
 
 from arm_model import ArmModel
 
-from .base import ControllerError, controller_class
 from .benchmark.categories import BenchmarkSpec
-from .cli import _floats, _key_values
+from .cli import _floats, _key_values, check_controller_option
 from .episode import EpisodeError
 
 SubParsers = argparse._SubParsersAction
@@ -54,10 +53,7 @@ def _robustness(args: argparse.Namespace) -> int:
     from .executors import validate
 
     model = ArmModel.from_source(args.model)
-    try:   # built-in, registered, or an installed package's entry point
-        controller_class(args.controller)
-    except ControllerError as exc:
-        raise ControllerError(f"--controller: {exc}") from exc
+    check_controller_option(args.controller)
     params = _key_values(args.params, "--set", numeric=False)
     limits = _limits(model, args.torque_limit)
     validate(args.executor, args.scheduler, args.workers)

@@ -80,13 +80,18 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory")
 
 
+def check_controller_option(name: str) -> None:
+    """``--controller NAME`` names a built-in, registered or installed (entry point) controller."""
+    try:
+        controller_class(name)
+    except ControllerError as exc:
+        raise ControllerError(f"--controller: {exc}") from exc
+
+
 def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
                                                     tuple[float, ...] | None, PlantOptions]:
     model = ArmModel.from_source(args.model)
-    try:   # built-in, registered, or an installed package's entry point
-        controller_class(args.controller)
-    except ControllerError as exc:
-        raise ControllerError(f"--controller: {exc}") from exc
+    check_controller_option(args.controller)
     params = _key_values(args.params, "--set", numeric=False)
     limits = None if args.torque_limit is None else _floats(args.torque_limit, "--torque-limit")
     if limits is not None and (len(limits) != len(model.active_joints)
