@@ -20,7 +20,6 @@ Figures are printed, never asserted: this machine's load decides them (2 cores, 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import os
 import re
@@ -34,6 +33,9 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 PEERS = ROOT / "tests" / "peers"
+sys.path.insert(0, str(ROOT))  # run as a script: the tests' definition of a hole
+from tests.stamps import joint_state_holes  # noqa: E402
+
 STATS = re.compile(r"(\d+) steps \(([\d.]+) s sim time\) in ([\d.]+) s wall: .*"
                    r"late periods (\d+), skipped periods (\d+)")
 
@@ -112,17 +114,6 @@ def service_load(clients: int, requests: int, tmp: Path) -> dict[str, Any]:
             "lost": sum(r["lost"] for r in results), "wall_s": wall,
             "p50_ms": percentile(latencies, 50) * 1e3, "p99_ms": percentile(latencies, 99) * 1e3,
             "max_ms": max(latencies) * 1e3}
-
-
-def joint_state_holes(bag: Path) -> tuple[int, int]:
-    """(holes, states) in the recorded /joint_states stamps (rosbags only; 1 ms periods)."""
-    from rosbags.rosbag2 import Reader
-
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == "/joint_states"]
-        stamps = [t for _, t, _ in reader.messages(connections=conns)]
-    holes = sum(max(0, round((b - a) / 1e6) - 1) for a, b in itertools.pairwise(stamps))
-    return holes, len(stamps)
 
 
 def sim_load(window_s: float, subscribers: int, tmp: Path) -> dict[str, Any]:

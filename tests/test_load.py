@@ -23,8 +23,8 @@ from typing import Any
 
 import pytest
 
-from bench.bench_load import joint_state_holes  # the bench's definition of a hole
 from tests.conftest import Nodes
+from tests.stamps import joint_state_holes
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
