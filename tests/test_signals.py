@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -118,3 +119,37 @@ def test_composed_graph_exits_0_on_a_signal_at_any_moment(ros_env: dict[str, str
         results += _signal_runs(argv, [delay], ros_env)
     _check(results)
     assert "steps/s" in results[-1][3], results[-1][3][-500:]     # it ran in lockstep
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # as a non-interactive shell starts `cmd &`
+
+
+def test_early_guard_replaces_an_inherited_sigint_ignore(ros_env: dict[str, str]) -> None:
+    """A process started with SIGINT ignored still gets the early guard (rclpy and the spin
+    loop stop on SIGINT whatever the start-up disposition was; the guard must agree)."""
+    code = ("import signal, arm_tools.node_main; "
+            "print(getattr(signal.getsignal(signal.SIGINT), '__name__', 'none'))")
+    out = subprocess.run([sys.executable, "-c", code], env=ros_env, capture_output=True,
+                         text=True, timeout=60, preexec_fn=_ignore_sigint)
+    assert out.returncode == 0 and out.stdout.strip() == "_early_handler", out
+
+
+def test_sim_node_started_with_sigint_ignored_exits_0_on_an_early_sigint(
+        ros_env: dict[str, str]) -> None:
+    argv = node_command("arm_sim", "sim_node")
+    results = []
+    for delay in (0.3, 0.6, 1.0):
+        proc = subprocess.Popen(argv, env=ros_env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=_ignore_sigint)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        try:
+            _out, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            _out, err = proc.communicate()
+            err += "\n<did not exit within 20 s of the signal>"
+        results.append((delay, int(signal.SIGINT), proc.returncode, err))
+    _check(results)

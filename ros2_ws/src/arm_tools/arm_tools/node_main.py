@@ -85,9 +85,11 @@ def quiet_early_signals() -> None:
         sys.excepthook = _quiet_excepthook
     if sys.unraisablehook is sys.__unraisablehook__:
         sys.unraisablehook = _quiet_unraisablehook
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    # An inherited SIG_IGN (a background job of a non-interactive shell) is replaced too: the
+    # node's spin loop and rclpy stop on SIGINT whatever the start-up disposition was.
+    if signal.getsignal(signal.SIGINT) in (signal.default_int_handler, signal.SIG_IGN):
         signal.signal(signal.SIGINT, _early_handler)
-    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, signal.SIG_IGN):
         signal.signal(signal.SIGTERM, _early_handler)
 
 
