@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -34,7 +35,9 @@ def _delays(count: int, last_s: float) -> list[float]:
 
 
 def _signal_runs(argv: list[str], delays: list[float], env: dict[str, str], *,
-                 parallel: int = 3) -> list[tuple[float, int, int, str]]:
+                 parallel: int = 3, preexec_fn: Callable[[], None] | None = None,
+                 signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM),
+                 ) -> list[tuple[float, int, int, str]]:
     """(delay, signal, exit code, stderr) of one process per delay, signals alternating."""
     results: list[tuple[float, int, int, str]] = []
     pending = list(enumerate(delays))
@@ -42,9 +45,10 @@ def _signal_runs(argv: list[str], delays: list[float], env: dict[str, str], *,
         batch, pending = pending[:parallel], pending[parallel:]
         procs = []
         for k, delay in batch:
-            signum = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
+            signum = signals[k % len(signals)]
             proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
-                                    stderr=subprocess.PIPE, text=True, start_new_session=True)
+                                    stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                    preexec_fn=preexec_fn)
             procs.append((time.monotonic() + delay, delay, signum, proc))
         for due, _delay, signum, proc in sorted(procs, key=lambda p: p[0]):
             time.sleep(max(0.0, due - time.monotonic()))
@@ -137,19 +141,6 @@ def test_early_guard_replaces_an_inherited_sigint_ignore(ros_env: dict[str, str]
 
 def test_sim_node_started_with_sigint_ignored_exits_0_on_an_early_sigint(
         ros_env: dict[str, str]) -> None:
-    argv = node_command("arm_sim", "sim_node")
-    results = []
-    for delay in (0.3, 0.6, 1.0):
-        proc = subprocess.Popen(argv, env=ros_env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True,
-                                preexec_fn=_ignore_sigint)
-        time.sleep(delay)
-        proc.send_signal(signal.SIGINT)
-        try:
-            _out, err = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            _out, err = proc.communicate()
-            err += "\n<did not exit within 20 s of the signal>"
-        results.append((delay, int(signal.SIGINT), proc.returncode, err))
+    results = _signal_runs(node_command("arm_sim", "sim_node"), [0.3, 0.6, 1.0], ros_env,
+                           preexec_fn=_ignore_sigint, signals=(signal.SIGINT,))
     _check(results)
