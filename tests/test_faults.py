@@ -89,9 +89,10 @@ def _alive(nodes: Nodes, *names: str) -> None:
 
 
 def watchdog_gap(states: list[tuple[int, Any]], commands: list[tuple[int, Any]],
-                 after_ns: int) -> tuple[int, int, list[float], list[float]]:
+                 after_ns: int) -> tuple[int, int, list[float], list[list[float]]]:
     """(gap by the sim's stamps, gap by the recorder's command stamp, the last command, the
-    torque the sim held) of the first watchdog trip after ``after_ns`` in a bag.
+    torque the sim held and the one it applied before) of the first watchdog trip after
+    ``after_ns`` in a bag.
 
     The sim applies a command from the step after it arrived until ``command_timeout`` later,
     so the torque of the last command before the trip is on a run of consecutive states; the
@@ -113,7 +114,8 @@ def watchdog_gap(states: list[tuple[int, Any]], commands: list[tuple[int, Any]],
     arrived_after = _stamp(ordered[first][1]) - PERIOD_NS
     last_cmd_t, last_cmd = max(((t, m) for t, m in commands if t <= zero_at),
                                key=lambda c: c[0])
-    return zero_at - arrived_after, zero_at - last_cmd_t, list(last_cmd.data), held
+    before = list(ordered[first - 1][1].effort) if first > 0 else held
+    return zero_at - arrived_after, zero_at - last_cmd_t, list(last_cmd.data), [held, before]
 
 
 def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -> None:
@@ -181,9 +183,11 @@ def test_sigkill_each_node_in_turn(nodes: Nodes, probe: Probe, tmp_path: Path) -
           "unanswered request(s)")
     # Sim stamps are whole periods: no tolerance beyond one ns of integer rounding.
     assert sim_gap <= bound + 1, (sim_gap, bound)
-    # The last recorded command is the one whose torque the sim held (clipped to the limits).
-    assert [held[0], held[2]] == [max(-30.0, min(30.0, last[0])),
-                                  max(-40.0, min(40.0, last[1]))], (held, last)
+    # The last recorded command is the one whose torque the sim held (clipped to the limits),
+    # or the one before it: a publisher SIGKILLed between its deliveries can leave its last
+    # command at the sim and not at the recorder (seen once in a fresh-clone run).
+    clipped = [max(-30.0, min(30.0, last[0])), max(-40.0, min(40.0, last[1]))]
+    assert any([tau[0], tau[2]] == clipped for tau in held), (held, last)
     assert lost_s <= 1.0, lost_s
     # Both sims are in the bag, the second after the first, with states 1 ms apart in each.
     stamps = [t for t, _ in states]
