@@ -15,12 +15,33 @@ import os
 import pytest
 
 _counter = itertools.count()
-# Fast DDS's default port mapping allows domain ids 0..232; 0 is left to interactive use.
-_DOMAINS = 230
+
+
+def domain_range() -> tuple[int, int]:
+    """The ROS_DOMAIN_IDs this run's tests may use: ``ARM_TEST_DOMAINS=LO-HI`` (inclusive).
+
+    Fast DDS's default port mapping allows ids 0..232; 0 is left to interactive use, so the
+    default is 1-230. Test runs that share the machine give each run its own range.
+    """
+    text = os.environ.get("ARM_TEST_DOMAINS") or "1-230"
+    try:
+        lo, hi = (int(part) for part in text.split("-"))
+    except ValueError as exc:
+        raise pytest.UsageError(f"ARM_TEST_DOMAINS must be LO-HI (got {text!r})") from exc
+    if not 1 <= lo <= hi <= 232:
+        raise pytest.UsageError(f"ARM_TEST_DOMAINS must lie within 1-232 (got {text!r})")
+    return lo, hi
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # normalized, so that helpers (tests/fuzz/fuzzlib.py) and child processes read one range
+    lo, hi = domain_range()
+    os.environ["ARM_TEST_DOMAINS"] = f"{lo}-{hi}"
 
 
 def next_domain_id() -> int:
-    return 1 + (os.getpid() * 31 + next(_counter) * 7) % _DOMAINS
+    lo, hi = domain_range()
+    return lo + (os.getpid() * 31 + next(_counter) * 7) % (hi - lo + 1)
 
 
 @pytest.fixture(autouse=True)

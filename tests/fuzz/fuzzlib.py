@@ -60,10 +60,12 @@ _domains = itertools.count()
 
 
 def module_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 100..230 for one test module's nodes and its test-process context
-    (the root conftest's per-test ids are not used by the module-scoped nodes)."""
+    """A ROS_DOMAIN_ID for one test module's nodes and its test-process context, from the upper
+    half of the run's range (``ARM_TEST_DOMAINS``, normalized by the root conftest)."""
+    lo, hi = (int(part) for part in os.environ["ARM_TEST_DOMAINS"].split("-"))
+    lo += (hi - lo) // 2
     seed = os.getpid() * 13 + next(_domains) * 7 + random.randrange(131)
-    return 100 + seed % 131
+    return lo + seed % (hi - lo + 1)
 
 
 def module_env(domain: int) -> dict[str, str]:
