@@ -33,9 +33,9 @@ from pathlib import Path
 import numpy as np
 from arm_controller import torque_limited_plans as plans
 from arm_controller.base import controller_names, make_batch_law, make_controller
-from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
 from arm_controller.lai2011 import Lai2011Controller
-from arm_controller.sweep import simulate_batch
+from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
 
 X0 = [math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0]

@@ -13,7 +13,7 @@
    (``--compose``); steps per second from the sim's statistics line.
 3. The demo: the graph file as shipped (torque_limited, until balance is held 2 s), wall time
    of the whole launch, separate processes and composed (target <= 20 s).
-4. Baseline: the headless episode (arm_controller.episode.simulate, same law, plant, limits,
+4. Baseline: the headless episode (arm_experiments.episode.simulate, same law, plant, limits,
    one process, no DDS) over the same sim time.
 ``--profile`` adds what one lockstep step costs in Python without DDS (plant, codecs, law,
 recorder) and a cProfile of the composed lockstep graph: where one round trip's time goes.
@@ -132,7 +132,7 @@ def launch(section: int, sets: list[str], *, compose: bool = False,
 
 def headless(sim_s: float) -> dict[str, float]:
     from arm_controller.base import make_controller
-    from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
     from arm_model import ArmModel
 
     model = ArmModel.from_source("lai2011_table1")

@@ -12,6 +12,7 @@
   <exec_depend>arm_sim</exec_depend>
   <exec_depend>arm_controller</exec_depend>
   <exec_depend>arm_analysis</exec_depend>
+  <exec_depend>arm_experiments</exec_depend>
   <exec_depend>arm_tools</exec_depend>
   <exec_depend>arm_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>

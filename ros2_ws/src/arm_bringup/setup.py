@@ -18,7 +18,7 @@ setup(
         ("share/" + package_name + "/foxglove", glob("foxglove/*.json")),
     ],
     install_requires=["setuptools", "pyyaml", "arm_sim", "arm_controller", "arm_analysis",
-                      "arm_tools"],
+                      "arm_experiments", "arm_tools"],
     zip_safe=True,
     maintainer="arm maintainers",
     maintainer_email="maintainers@example.org",
@@ -29,6 +29,5 @@ setup(
                             "graph_container = arm_bringup.compose:main"],
         "armctl.verbs": ["launch = arm_bringup.launcher:register_launch",
                          "view = arm_bringup.view_cli:register_view"],
-        "armctl.bag_verbs": ["report = arm_bringup.cli:add_report"],
     },
 )

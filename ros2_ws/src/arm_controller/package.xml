@@ -4,8 +4,8 @@
   <name>arm_controller</name>
   <version>0.1.0</version>
   <description>Swing-up and balance controllers for the underactuated three-link arm: the
-    region-switching law of Lai, Zhang and Wu (2011) with LQR balance, a torque-limited variant,
-    headless episodes and sweeps (core, no ROS), and the swingup node.</description>
+    controller interface and registry, the region-switching law of Lai, Zhang and Wu (2011)
+    with LQR balance and a torque-limited variant (core, no ROS), and the swingup node.</description>
   <maintainer email="maintainers@example.org">arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,8 +19,6 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -32,11 +32,11 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from arm_experiments.bag_report import HEADLINE, report
 from arm_model import ArmModel
 from arm_tools.launch import ProcessGroup, local_discovery, node_command
 
 from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
-from arm_bringup.report import HEADLINE, report
 
 CONTAINER = "graph_container"   # arm_bringup.compose
 VIEW = "view"                    # armctl view, with --view
@@ -189,7 +189,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     name = str(ctrl.get("controller", "lai2011"))
     from dataclasses import asdict
 
-    from arm_controller.episode import PlantOptions, write_json
+    from arm_experiments.episode import PlantOptions, write_json
 
     summary.update({
         "x0": sim.get("initial_state"), "model": model.params.name,

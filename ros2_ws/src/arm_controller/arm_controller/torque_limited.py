@@ -623,7 +623,7 @@ class _Setup:
         ends in ``balance`` with every wrapped coordinate below 1e-2."""
         import copy
 
-        from .episode import EpisodeConfig, PlantOptions, simulate
+        from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 
         trial = copy.copy(self)
         trial._adopt(stored)

@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 from arm_controller.base import ControllerError, make_batch_law, make_controller
-from arm_controller.episode import EpisodeConfig, PlantOptions
-from arm_controller.sweep import simulate_batch
+from arm_experiments.episode import EpisodeConfig, PlantOptions
+from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
 
 LIMITS = (30.0, 40.0)

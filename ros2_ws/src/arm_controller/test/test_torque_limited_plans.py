@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_controller import plan_cli
 from arm_controller import torque_limited as tl
 from arm_controller import torque_limited_plans as plans
 from arm_controller.base import ControllerError, make_controller
+from arm_experiments import plan_cli
 from arm_model import ArmModel
 
 LIMITS = (30.0, 40.0)
@@ -52,7 +52,7 @@ def test_graph_case_is_shipped_and_flies_without_planning(
         tmp_path: Path) -> None:
     """The swingup node's case (Table 1, 30 / 40 N m, defaults) comes from the package data:
     no planning, and the episode from the paper's x0 balances within 25 s."""
-    from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))       # empty cache
     ctrl = _torque_limited(model, None, LIMITS)

@@ -112,8 +112,8 @@ def test_sweep_on_dask_workers_finds_the_installed_controller(user_env: dict[str
 # of --quick take about 2 minutes here with this unvectorized controller).
 _DELAY_CATEGORY = """
 import json, sys
-from arm_controller.benchmark.categories import BenchmarkSpec
-from arm_controller.benchmark.robustness import run_robustness, write_outputs
+from arm_experiments.benchmark.categories import BenchmarkSpec
+from arm_experiments.benchmark.robustness import run_robustness, write_outputs
 from arm_model import ArmModel
 model = ArmModel.from_preset("lai2011_table1")
 result = run_robustness(model, "my_pd_lqr", {}, (30.0, 40.0), BenchmarkSpec.quick(),

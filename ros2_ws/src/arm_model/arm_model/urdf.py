@@ -1,6 +1,6 @@
 """The joints of a URDF, read once for everything that draws or transforms the arm (no ROS).
 
-``arm_bringup.tf_frames`` turns them into ``/tf`` transforms, ``arm_controller.bag_animate``
+``arm_bringup.tf_frames`` turns them into ``/tf`` transforms, ``arm_experiments.bag_animate``
 into the planar chain it draws. Read with ``xml.etree``::
 
     joints = urdf_joints(urdf_text)     # every joint, parents before children

@@ -2,7 +2,7 @@
 
 A package adds a verb with an entry point in the group ``armctl.verbs``::
 
-    entry_points={"armctl.verbs": ["episode = arm_controller.cli:register_episode"]}
+    entry_points={"armctl.verbs": ["episode = arm_experiments.episode_cli:register_episode"]}
 
 The named callable receives the ``argparse`` sub-parsers object and adds its parser, setting
 ``func`` (``args -> int`` exit code) with ``set_defaults``. The ``reproduce`` verb is shared: a

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_controller import bag_animate
-from arm_controller.bag_animate import ArmFigure, Geometry, animate, geometry_from_urdf
-from arm_controller.bag_io import read_bag
+from arm_experiments import bag_animate
+from arm_experiments.bag_animate import ArmFigure, Geometry, animate, geometry_from_urdf
+from arm_experiments.bag_io import read_bag
 from numpy.typing import NDArray
 from PIL import Image
 

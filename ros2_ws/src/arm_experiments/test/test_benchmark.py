@@ -13,17 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 from arm_controller.base import make_batch_law
-from arm_controller.benchmark.categories import (
+from arm_experiments.benchmark.categories import (
     CATEGORIES,
     BenchmarkSpec,
     all_cases,
     category_fraction,
     pulses,
 )
-from arm_controller.benchmark.leaderboard import entries, nominal
-from arm_controller.benchmark.robustness import X0, run_robustness, write_csv
-from arm_controller.episode import EpisodeConfig, EpisodeError, PlantOptions
-from arm_controller.sweep import simulate_batch
+from arm_experiments.benchmark.leaderboard import entries, nominal
+from arm_experiments.benchmark.robustness import X0, run_robustness, write_csv
+from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions
+from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
 
 LIMITS = (30.0, 40.0)

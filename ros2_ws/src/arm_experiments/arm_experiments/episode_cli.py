@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from arm_controller.base import ControllerError, controller_class, make_controller
 from arm_model import ArmModel
 
-from .base import ControllerError, controller_class, make_controller
 from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
 
 SubParsers = argparse._SubParsersAction
@@ -149,7 +149,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """``--executor``, ``--scheduler``, ``--workers`` (arm_controller.executors)."""
+    """``--executor``, ``--scheduler``, ``--workers`` (arm_experiments.chunk_runner)."""
     parser.add_argument("--executor", default="local",
                         help="local (this process) or dask (a LocalCluster on this machine's "
                         "cores bound to 127.0.0.1, or --scheduler's cluster); default local")

@@ -15,8 +15,8 @@ from pathlib import Path
 from arm_model import ArmModel
 
 from .benchmark.categories import BenchmarkSpec
-from .cli import _floats, _key_values, check_controller_option
 from .episode import EpisodeError
+from .episode_cli import _floats, _key_values, check_controller_option
 
 SubParsers = argparse._SubParsersAction
 
@@ -50,7 +50,7 @@ def _command(argv0: str = "armctl") -> str:
 
 def _robustness(args: argparse.Namespace) -> int:
     from .benchmark.robustness import run_robustness, write_outputs
-    from .executors import validate
+    from .chunk_runner import validate
 
     model = ArmModel.from_source(args.model)
     check_controller_option(args.controller)
@@ -75,7 +75,7 @@ def _robustness(args: argparse.Namespace) -> int:
 
 def _leaderboard(args: argparse.Namespace) -> int:
     from .benchmark.leaderboard import markdown, run_leaderboard
-    from .executors import validate
+    from .chunk_runner import validate
 
     model = ArmModel.from_source(args.model)
     limits = _limits(model, args.torque_limit)

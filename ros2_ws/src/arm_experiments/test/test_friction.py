@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 from arm_controller.base import Array, Controller, ControllerStatus, LoopBatchLaw
-from arm_controller.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
-from arm_controller.sweep import simulate_batch
+from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
+from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
 
 

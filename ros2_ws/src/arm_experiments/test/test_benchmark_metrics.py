@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 from arm_controller.base import make_batch_law, make_controller
-from arm_controller.benchmark import metrics
-from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
-from arm_controller.sweep import simulate_batch
+from arm_experiments.benchmark import metrics
+from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
 
 T = [0.0, 0.1, 0.2, 0.3]

@@ -20,8 +20,8 @@ from arm_controller.base import (
     make_controller,
     register_controller,
 )
-from arm_controller.episode import EpisodeConfig, PlantOptions, simulate
-from arm_controller.sweep import SweepGrid, simulate_batch
+from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.sweep import SweepGrid, simulate_batch
 from arm_model import ArmModel
 from arm_tools.cli import main as armctl
 

@@ -1,6 +1,6 @@
 """``armctl reproduce torque_limited --out DIR``: the measurements of docs/torque-limited.md.
 
-One run measures, with the project's own harness (:func:`arm_controller.sweep.simulate_batch`,
+One run measures, with the project's own harness (:func:`arm_experiments.sweep.simulate_batch`,
 the same RK4 / ZOH / saturating plant as ``armctl episode`` and ``armctl sweep``):
 
 1. from the paper's x0 (Table 1, 40 s): the paper's law ``lai2011`` unlimited and saturated at
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from arm_controller.base import ControllerError, make_batch_law, make_controller
 from arm_model import ArmModel
 
-from .base import ControllerError, make_batch_law, make_controller
 from .episode import EpisodeConfig, PlantOptions, simulate
 from .sweep import BatchResult, SweepGrid, simulate_batch
 

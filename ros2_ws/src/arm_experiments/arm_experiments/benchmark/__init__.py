@@ -2,7 +2,7 @@
 
 :mod:`.categories` (the six categories and their axes), :mod:`.metrics` (the leaderboard
 metric functions and RealAI score v2), :mod:`.robustness` (runs, scores, report),
-:mod:`.leaderboard` (all registered controllers). CLI: :mod:`arm_controller.benchmark_cli`.
+:mod:`.leaderboard` (all registered controllers). CLI: :mod:`arm_experiments.benchmark_cli`.
 """
 
 from .categories import CATEGORIES, BenchmarkSpec, Case, all_cases, category_fraction

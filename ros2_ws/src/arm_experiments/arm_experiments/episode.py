@@ -29,7 +29,7 @@ Recording: ``/joint_states`` (the plant's true state, effort = the applied torqu
 holds 100 001 of each, about 29 MB uncompressed; ``record_every`` thins it), and
 ``/arm_controller/status`` at ``status_rate_hz`` and
 at every mode transition. The summary and the plots are computed from the bag
-(:mod:`arm_controller.bag_report`), so a bag recorded by the ROS graph gives the same report.
+(:mod:`arm_experiments.bag_report`), so a bag recorded by the ROS graph gives the same report.
 """
 
 from __future__ import annotations
@@ -43,10 +43,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from arm_controller.base import Array, Controller, ControllerError, Transition
 from arm_model import ArmModel, fast3, rk4_step
 
 from .bag_io import StatusRecord, write_bag
-from .base import Array, Controller, ControllerError, Transition
 
 _DIVERGED = 1e6     # |angle| or |velocity| beyond this: the integration has blown up
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from arm_controller.base import make_controller
-from arm_controller.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
 from arm_model import ArmModel
 from arm_tools.cli import main as armctl
 from arm_tools.interfaces import typestore
@@ -170,8 +170,8 @@ def test_episode_config_validation() -> None:
 def test_bag_report_reads_bags_with_other_layouts(tmp_path: Path) -> None:
     """A bag as another recorder might write it (frame_id set, 2 active commands, no status):
     the byte templates do not match, so the generic deserializer path is used."""
-    from arm_controller.bag_io import command_message, joint_state_message, read_bag
-    from arm_controller.bag_report import summarize
+    from arm_experiments.bag_io import command_message, joint_state_message, read_bag
+    from arm_experiments.bag_report import summarize
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     store = typestore()

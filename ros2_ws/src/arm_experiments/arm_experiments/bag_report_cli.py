@@ -4,7 +4,7 @@
 ``report`` sub-verb through the runtime's ``armctl.bag_verbs`` entry-point group.
 
 ``--animate`` also writes ``arm.gif`` into the report directory: ``armctl bag animate``
-(:mod:`arm_controller.bag_animate`) at ``--animate-fps`` (15) and 420 px, as ``make demo``
+(:mod:`arm_experiments.bag_animate`) at ``--animate-fps`` (15) and 420 px, as ``make demo``
 draws it; the torque bars span ``--torque-limit`` when given.
 """
 
@@ -15,17 +15,17 @@ import json
 from pathlib import Path
 from typing import Any
 
-from arm_bringup.report import HEADLINE
+from arm_experiments.bag_report import HEADLINE
 
 ANIMATION = "arm.gif"
 ANIMATION_WIDTH = 420      # px, as make demo and the README's GIF
 
 
 def _report(args: argparse.Namespace) -> int:
-    from arm_controller.episode import write_json
     from arm_model import ArmModel
 
-    from arm_bringup.report import report
+    from arm_experiments.bag_report import report
+    from arm_experiments.episode import write_json
 
     bag = Path(args.bag)
     if not (bag / "metadata.yaml").exists():
@@ -46,7 +46,7 @@ def _report(args: argparse.Namespace) -> int:
     print(json.dumps({k: summary.get(k) for k in HEADLINE}, indent=1, default=str))
     written = [p.name for p in pngs]
     if args.animate:
-        from arm_controller.bag_animate import animate
+        from arm_experiments.bag_animate import animate
 
         info = animate(bag, out / ANIMATION, fps=args.animate_fps, model=args.model,
                        torque_limits=limits, width_px=ANIMATION_WIDTH)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from arm_controller.bag_io import read_bag
+from arm_experiments.bag_io import read_bag
 from arm_tools.cli import main
 from PIL import Image
 

@@ -5,7 +5,7 @@ Every run starts from the paper's x0 = [pi, 0, pi/8, 0, 0, 0] (Lai 2011 section 
 and the state in the balance region of Lai 2011 eq. (8), default lambdas) holds at every
 control sample of the last ``spec.hold`` (2 s). The runs of a category share one
 ``sweep.simulate_batch`` call per chunk (one plant per row: the vectorized batch law stays the
-inner loop); chunks go through :func:`arm_controller.executors.run_chunks` (local or Dask), and
+inner loop); chunks go through :func:`arm_experiments.chunk_runner.run_chunks` (local or Dask), and
 the results do not depend on the executor (every row has its own seeded streams).
 """
 
@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from arm_controller.base import make_batch_law
 from arm_model import ArmModel
 
-from ..base import make_batch_law
 from ..episode import EpisodeConfig, PlantOptions, write_json
 from ..sweep import simulate_batch
 from .categories import CATEGORIES, BenchmarkSpec, Case, all_cases, category_fraction
@@ -126,7 +126,7 @@ def run_robustness(model: ArmModel, controller: str, params: Mapping[str, Any],
                    workers: int | None = None, chunk_size: int = 256, progress: bool = True,
                    categories: tuple[str, ...] = CATEGORIES) -> RobustnessResult:
     """All cases of ``spec`` for one controller (see the module docstring)."""
-    from ..executors import run_chunks, validate
+    from ..chunk_runner import run_chunks, validate
 
     validate(executor, scheduler, workers)
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:

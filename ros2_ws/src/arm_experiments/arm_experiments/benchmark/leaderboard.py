@@ -18,11 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from arm_controller.base import controller_names, make_controller
+from arm_controller.regions import RegionParameters, in_balance_region
 from arm_model import ArmModel
 
-from ..base import controller_names, make_controller
 from ..episode import EpisodeConfig, PlantOptions, simulate
-from ..regions import RegionParameters, in_balance_region
 from .categories import CATEGORIES, BenchmarkSpec
 from .metrics import METRICS, realai_score, run_metrics
 from .robustness import X0, RobustnessResult, machine_load, run_robustness, write_outputs

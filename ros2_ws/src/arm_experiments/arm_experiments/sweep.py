@@ -1,7 +1,7 @@
 """Batch closed-loop simulation of many initial states at once, and ``armctl sweep``.
 
 ``simulate_batch`` runs B trajectories in lock step: the plant is the same RK4 / ZOH /
-saturation model as :mod:`arm_controller.episode` (vectorized over B), the controller is the
+saturation model as :mod:`arm_experiments.episode` (vectorized over B), the controller is the
 controller's :class:`~arm_controller.base.BatchLaw` (vectorized for ``lai2011``; controllers
 without one run through the loop fallback, one instance per trajectory, same results but
 slower). Trajectories whose state blows up are frozen and reported as diverged.
@@ -26,10 +26,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from arm_controller.base import Array, BatchLaw, LoopBatchLaw, make_batch_law
+from arm_controller.regions import RegionParameters, in_balance_region, wrap
 from arm_model import ArmModel, fast3, rk4_step
 from numpy.typing import NDArray
 
-from .base import Array, BatchLaw, LoopBatchLaw, make_batch_law
 from .episode import (
     EpisodeConfig,
     EpisodeError,
@@ -38,7 +39,6 @@ from .episode import (
     plant_model,
     write_json,
 )
-from .regions import RegionParameters, in_balance_region, wrap
 
 _DIVERGED = 1e6
 AXES = ("q1", "q2", "q3")
@@ -83,7 +83,7 @@ class BatchResult:
     """Per-trajectory metrics of a batch run (arrays of leading size B).
 
     The double_pendulum leaderboard metrics (NaN unless ``simulate_batch(metrics=True)``;
-    ``arm_controller.benchmark.metrics`` has the
+    ``arm_experiments.benchmark.metrics`` has the
     definitions on recorded trajectories; these are the same sums accumulated online over the
     K + 1 control samples, with the controller's command u and the true state x):
     ``swingup_time`` the start of the last stretch with the tip above 0.9 of the arm's reach
@@ -401,11 +401,11 @@ def run_sweep(model: ArmModel, controller: str, params: Mapping[str, Any],
     """Simulate all rows of x0 in chunks of ``chunk`` trajectories (with a tqdm bar).
 
     ``executor="local"`` runs the chunks here, one after the other; ``"dask"`` sends them to
-    a LocalCluster or to ``scheduler`` (:mod:`arm_controller.executors`). The results are
+    a LocalCluster or to ``scheduler`` (:mod:`arm_experiments.chunk_runner`). The results are
     the same for the same ``chunk``: every chunk is one ``simulate_batch`` call and draws its
     noise from ``plant.seed``, so noisy sweeps depend on the chunk size, not the executor.
     """
-    from .executors import default_workers, run_chunks, validate
+    from .chunk_runner import default_workers, run_chunks, validate
 
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise EpisodeError(f"chunk must be an integer >= 1 (got {chunk!r})")

@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from arm_controller.episode import EpisodeConfig, PlantOptions
-from arm_controller.executors import ExecutorError, run_chunks
-from arm_controller.sweep import BatchResult, SweepGrid, run_sweep
+from arm_experiments.chunk_runner import ExecutorError, run_chunks
+from arm_experiments.episode import EpisodeConfig, PlantOptions
+from arm_experiments.sweep import BatchResult, SweepGrid, run_sweep
 from arm_model import ArmModel
 
 
@@ -69,9 +69,9 @@ def test_local_run_chunks_and_validation() -> None:
 
 
 def test_local_executor_does_not_import_dask() -> None:
-    code = ("import sys; from arm_controller.executors import run_chunks; "
+    code = ("import sys; from arm_experiments.chunk_runner import run_chunks; "
             "assert run_chunks(abs, [-1], progress=False) == [1]; "
-            "from arm_controller import sweep; "
+            "from arm_experiments import sweep; "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=120)

@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 import yaml
+from arm_controller import torque_limited_plans as plans
+from arm_controller.base import Controller, ControllerError
 from arm_model import ArmModel
-
-from . import torque_limited_plans as plans
-from .base import Controller, ControllerError
 
 SubParsers = argparse._SubParsersAction
 
@@ -64,7 +63,7 @@ def build(model: ArmModel, limits: tuple[float, ...] | None, params: dict[str, A
           force: bool = False) -> dict[str, Any]:
     """Find (or, if there is none or ``force``, plan and cache) the plan of
     ``torque_limited`` for this model, limits and parameters; returns its listing row."""
-    from .torque_limited import TorqueLimitedController, _setup_for
+    from arm_controller.torque_limited import TorqueLimitedController, _setup_for
 
     # The base class checks parameter names and limits (nothing is planned there).
     checked = object.__new__(TorqueLimitedController)

@@ -23,9 +23,8 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from arm_controller.base import Array
 from numpy.typing import ArrayLike
-
-from ..base import Array
 
 #: double_pendulum's simulation leaderboard (score v2): weights and normalizations
 WEIGHTS: Mapping[str, float] = {"swingup_time": 1.0, "max_tau": 0.0, "energy": 1.0,

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 import pytest
-from arm_controller.episode import EpisodeError
+from arm_experiments.episode import EpisodeError
 from arm_tools.cli import build_parser
 
 X0 = "-0.84,0.73,0.12,0,0,0"
