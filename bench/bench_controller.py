@@ -31,9 +31,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from arm_controller import torque_limited_plans as plans
-from arm_controller.base import controller_names, make_batch_law, make_controller
 from arm_controller.lai2011 import Lai2011Controller
+from arm_controller.registry import controller_names, make_batch_law, make_controller
+from arm_controller.torque_limited import store as plans
 from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
@@ -148,14 +148,14 @@ import sys, time
 t0 = time.perf_counter()
 from pathlib import Path
 from arm_model import ArmModel
-from arm_controller import torque_limited_plans as plans
-from arm_controller.base import make_controller
+from arm_controller.torque_limited import store as plans
+from arm_controller.registry import make_controller
 if sys.argv[1] == "cached":
     plans.SHIPPED_DIR = Path(sys.argv[2])      # no shipped plan: the cache must serve it
 ctrl = make_controller("torque_limited", ArmModel.from_preset("lai2011_table1"), None,
                        (30.0, 40.0))
 ctrl.compute_fast(0.0, (3.14159, 0.0, 0.3927), (0.0, 0.0, 0.0))
-print(time.perf_counter() - t0, ctrl.setup.plan_file)
+print(time.perf_counter() - t0, ctrl.law_plan.plan_file)
 """
 
 
@@ -189,12 +189,12 @@ def bench_ready(planning: bool) -> tuple[tuple[float, float], tuple[float, float
         interpreter = time.perf_counter() - start
         plan_s = math.nan
         if planning:
-            from arm_controller import torque_limited as tl
+            from arm_controller.torque_limited import law
 
             old_shipped, old_cache = plans.SHIPPED_DIR, os.environ.get("XDG_CACHE_HOME")
             plans.SHIPPED_DIR = empty
             os.environ["XDG_CACHE_HOME"] = str(Path(tmp) / "fresh")
-            tl._SETUP_CACHE.clear()
+            law._LAW_PLANS.clear()
             start = time.perf_counter()
             make_controller("torque_limited", ArmModel.from_preset("lai2011_table1"), None,
                             LIMITS)
@@ -204,7 +204,7 @@ def bench_ready(planning: bool) -> tuple[tuple[float, float], tuple[float, float
                 del os.environ["XDG_CACHE_HOME"]
             else:
                 os.environ["XDG_CACHE_HOME"] = old_cache
-            tl._SETUP_CACHE.clear()
+            law._LAW_PLANS.clear()
     return shipped, cached, interpreter, plan_s
 
 

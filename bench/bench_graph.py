@@ -131,7 +131,7 @@ def launch(section: int, sets: list[str], *, compose: bool = False,
 
 
 def headless(sim_s: float) -> dict[str, float]:
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
     from arm_model import ArmModel
 
@@ -149,7 +149,7 @@ def parts(repeat: int = 3000) -> dict[str, float]:
     """Microseconds per call of what one lockstep step does in Python, without any DDS."""
     import numpy as np
     from arm_bringup.recorder_core import CLOCK, COMMANDS, JOINT_STATES, Orderer
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_model import ArmModel
     from arm_sim.plant import Plant, SimConfig
     from arm_tools.bag import BagWriter

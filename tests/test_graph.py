@@ -210,7 +210,7 @@ def _check_foxglove_topics(bag_dir: Path, bag: dict[str, list[tuple[int, Any]]])
 
 def _headless_balance_time() -> float:
     """The graph's controller and plant in one process (arm_experiments.episode)."""
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
     from arm_model import ArmModel
 
@@ -224,7 +224,7 @@ def _headless_balance_time() -> float:
 
 def _episode_summary(out: Path) -> dict[str, Any]:
     """summary.json of a (short) headless ``armctl episode``, for its keys."""
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, PlantOptions, run_episode
     from arm_model import ArmModel
 

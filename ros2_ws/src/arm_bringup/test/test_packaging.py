@@ -67,12 +67,12 @@ def _declared(node: str) -> set[str]:
     elif node == "swingup":
         # The node declares <controller>.<name> for the chosen controller; the file may hold
         # sections for any registered one (the others are ignored, as in rclpy).
-        from arm_controller.base import _REGISTRY, controller_names
+        from arm_controller.registry import controller_class, controller_names
         from arm_controller.swingup_node import PARAMETERS as SWINGUP_PARAMETERS
 
         names = set(SWINGUP_PARAMETERS)
         for controller in controller_names():
-            names |= {f"{controller}.{k}" for k in _REGISTRY[controller].defaults}
+            names |= {f"{controller}.{k}" for k in controller_class(controller).defaults}
         return names
     elif node == "graph_recorder":
         from arm_bringup.recorder_node import PARAMETERS

@@ -38,15 +38,10 @@ from typing import Any, ClassVar
 import numpy as np
 from arm_model import ArmModel, fast3
 
-from .base import (
-    Array,
-    BatchLaw,
-    Controller,
-    ControllerError,
-    ControllerStatus,
-    Transition,
-    register_controller,
-)
+from arm_controller.errors import ControllerError
+from arm_controller.interface import Array, BatchLaw, Controller, ControllerStatus, Transition
+from arm_controller.registry import register_controller
+
 from .regions import (
     BALANCE,
     MODE_NAMES,
@@ -351,7 +346,7 @@ class Lai2011Batch(BatchLaw):
             latched_swing = np.where(mode == PUMPING, PUMPING, swing)
             new = np.where(mode == BALANCE, np.where(safe, BALANCE, swing),
                            np.where(in_balance, BALANCE, latched_swing))
-        self._note_modes(t, new)
+        self.note_modes(t, new)
         limit1, limit3 = self.limits
         raw1 = np.where(new == PUMPING, -s.eta2 * v1 * err, 0.0)             # (19) / (14)
         tau1 = np.clip(raw1, -limit1, limit1)

@@ -1,7 +1,7 @@
 """``swingup``: a registered controller on the ROS graph (``ros2 run arm_controller swingup``).
 
 Subscribes ``/joint_states`` (sensor_msgs/JointState, joints named joint1..N); for every state
-it calls the core controller (``arm_controller.base.make_controller``) with the header stamp
+it calls the core controller (``arm_controller.registry.make_controller``) with the header stamp
 as time and publishes the active-joint torques on ``/effort_controller/commands``
 (std_msgs/Float64MultiArray, ros2_control forward-command convention) and
 ``/arm_controller/status`` (arm_interfaces/ControllerStatus) on each mode transition and at
@@ -41,7 +41,8 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from arm_controller.base import Controller, make_controller
+from arm_controller.interface import Controller
+from arm_controller.registry import make_controller
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "model": ("lai2011_table1", "the controller's nominal model: preset name or YAML path"),

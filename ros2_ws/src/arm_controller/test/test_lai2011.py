@@ -18,9 +18,10 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import ControllerError, make_batch_law, make_controller
+from arm_controller.errors import ControllerError
 from arm_controller.lai2011 import Lai2011Controller
 from arm_controller.regions import RegionParameters, absolute_angle_distances, in_balance_region
+from arm_controller.registry import make_batch_law, make_controller
 from arm_experiments.episode import EpisodeConfig, simulate
 from arm_model import ArmModel
 from scipy.integrate import solve_ivp

@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import ControllerError, make_batch_law, make_controller
+from arm_controller.errors import ControllerError
+from arm_controller.registry import make_batch_law, make_controller
 from arm_experiments.episode import EpisodeConfig, PlantOptions
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle

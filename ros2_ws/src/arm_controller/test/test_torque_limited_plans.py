@@ -10,8 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from arm_controller import torque_limited as tl
-from arm_controller import torque_limited_plans as plans
-from arm_controller.base import ControllerError, make_controller
+from arm_controller.errors import ControllerError
+from arm_controller.registry import make_controller
+from arm_controller.torque_limited import design, law
+from arm_controller.torque_limited import store as plans
+from arm_controller.torque_limited.collocation import collocate
 from arm_experiments import plan_cli
 from arm_model import ArmModel
 
@@ -36,8 +39,8 @@ def no_planning(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*_: object) -> None:
         raise AssertionError("planned although a stored plan should have been used")
 
-    monkeypatch.setattr(tl._Setup, "_compute", refuse)
-    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+    monkeypatch.setattr(design, "design_plan", refuse)
+    monkeypatch.setattr(law, "_LAW_PLANS", {})
 
 
 def test_cache_dir_follows_xdg(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -56,7 +59,8 @@ def test_graph_case_is_shipped_and_flies_without_planning(
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))       # empty cache
     ctrl = _torque_limited(model, None, LIMITS)
-    assert ctrl.setup.plan_file.parent == plans.SHIPPED_DIR
+    assert ctrl.law_plan.plan_file is not None
+    assert ctrl.law_plan.plan_file.parent == plans.SHIPPED_DIR
     result = simulate(model, ctrl, [math.pi, 0, math.pi / 8, 0, 0, 0],
                       EpisodeConfig(duration=12.0), PlantOptions(torque_limits=LIMITS))
     assert ctrl.status().mode == "balance"
@@ -117,25 +121,26 @@ def test_on_demand_plan_is_cached_and_reloaded(model: ArmModel,
                                                monkeypatch: pytest.MonkeyPatch,
                                                tmp_path: Path) -> None:
     """Not shipped (max_rate = inf, the faster unbounded planner): planned once, written to
-    the cache, and a fresh setup loads it without planning."""
+    the cache, and a fresh law plan loads it without planning."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     shipped_copy = tmp_path / "shipped"
     shipped_copy.mkdir()
     monkeypatch.setattr(plans, "SHIPPED_DIR", shipped_copy)
-    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+    monkeypatch.setattr(law, "_LAW_PLANS", {})
     params = {"max_rate": float("inf")}
-    first = _torque_limited(model, params, LIMITS).setup
+    first = _torque_limited(model, params, LIMITS).law_plan
+    assert first.plan_file is not None
     assert first.plan_file.parent == plans.cache_dir() and first.plan_file.is_file()
 
     def refuse(*_: object) -> None:
         raise AssertionError("planned again")
 
-    monkeypatch.setattr(tl._Setup, "_compute", refuse)
-    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
-    second = _torque_limited(model, params, LIMITS).setup
-    np.testing.assert_array_equal(second.plan.gains, first.plan.gains)
-    np.testing.assert_array_equal(second.plan.x, first.plan.x)
-    assert second.roa == first.roa
+    monkeypatch.setattr(design, "design_plan", refuse)
+    monkeypatch.setattr(law, "_LAW_PLANS", {})
+    second = _torque_limited(model, params, LIMITS).law_plan
+    np.testing.assert_array_equal(second.stored.gains, first.stored.gains)
+    np.testing.assert_array_equal(second.stored.x, first.stored.x)
+    assert second.stored.roa == first.stored.roa
     shutil.rmtree(shipped_copy)
 
 
@@ -161,13 +166,12 @@ def test_planner_acceptance_flies_the_shipped_plan_but_not_under_tiny_limits(
     """The planner accepts a converged plan only if the whole controller flies it from the
     hanging rest into balance: the shipped Table 1 plan passes at 30 / 40 N m, not when the
     same plan must be flown within 3 / 4 N m."""
-    import copy
-
-    setup = _torque_limited(model, None, LIMITS).setup
-    assert setup.flies(model, setup.stored)
-    weak = copy.copy(setup)
-    weak.limits = np.array([3.0, 4.0])
-    assert not weak.flies(model, setup.stored)
+    plan = _torque_limited(model, None, LIMITS).law_plan
+    flown = tl.TorqueLimitedController(model, None, LIMITS, law_plan=plan)
+    assert design.accepts_plan(model, plan.stored, flown, np.array(LIMITS))
+    weak = plan.with_limits([3.0, 4.0])
+    flown_weak = tl.TorqueLimitedController(model, None, (3.0, 4.0), law_plan=weak)
+    assert not design.accepts_plan(model, weak.stored, flown_weak, weak.limits)
 
 
 def test_collocation_joint_velocity_bound_holds_at_every_knot(model: ArmModel) -> None:
@@ -177,9 +181,9 @@ def test_collocation_joint_velocity_bound_holds_at_every_knot(model: ArmModel) -
     goal = np.array([math.pi + 0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     n = 20
     guess = start + np.linspace(0.0, 1.0, n + 1)[:, None] * (goal - start)
-    knots, u, defect = tl.collocate(model, start, goal, guess, np.zeros((n, 2)), 1.0,
-                                    np.array([25.5, 34.0]), substeps=2, max_rate=0.8,
-                                    weight_turn=1e-4, iterations=60)
+    knots, u, defect = collocate(model, start, goal, guess, np.zeros((n, 2)), 1.0,
+                                 np.array([25.5, 34.0]), substeps=2, max_rate=0.8,
+                                 weight_turn=1e-4, iterations=60)
     assert defect < 1e-3                    # the planner's acceptance tolerance
     assert np.abs(knots[:, 3:]).max() <= 0.8
     assert np.abs(u).max(axis=0).tolist() <= [25.5, 34.0]
@@ -190,19 +194,19 @@ def test_a_failed_search_is_remembered(model: ArmModel, monkeypatch: pytest.Monk
     """No plan found: the next request with the same key fails at once, naming the cache
     file and --force; the listing shows it."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.setattr(tl, "_SETUP_CACHE", {})
+    monkeypatch.setattr(law, "_LAW_PLANS", {})
 
     def no_plan(*_: object) -> None:
         raise ControllerError("torque_limited: no swing-up plan (test)")
 
-    monkeypatch.setattr(tl._Setup, "_compute", no_plan)
+    monkeypatch.setattr(design, "design_plan", no_plan)
     with pytest.raises(ControllerError, match=r"no swing-up plan \(test\)$"):
         make_controller("torque_limited", model, None, (20.0, 30.0))
 
     def refuse(*_: object) -> None:
         raise AssertionError("searched again")
 
-    monkeypatch.setattr(tl._Setup, "_compute", refuse)
+    monkeypatch.setattr(design, "design_plan", refuse)
     with pytest.raises(ControllerError, match=r"remembered in .*noplan-.*--force"):
         make_controller("torque_limited", model, None, (20.0, 30.0))
     assert any(r.get("no_plan") for r in plans.listing())

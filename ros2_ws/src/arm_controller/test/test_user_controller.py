@@ -147,25 +147,26 @@ def test_entry_points_that_are_no_controller_are_named(monkeypatch: pytest.Monke
     base class are each skipped with a warning and named when asked for."""
     from importlib.metadata import EntryPoint
 
-    from arm_controller import base
+    from arm_controller import registry
+    from arm_controller.errors import ControllerError
 
-    group = base.ENTRY_POINT_GROUP
+    group = registry.ENTRY_POINT_GROUP
     fake = {"gone": EntryPoint("gone", "no_such_module_here:Law", group),
             "func": EntryPoint("func", "json:dumps", group),
-            "abstract": EntryPoint("abstract", "arm_controller.base:Controller", group),
+            "abstract": EntryPoint("abstract", "arm_controller.interface:Controller", group),
             "lai2011": EntryPoint("lai2011", "arm_controller.lai2011:Lai2011Controller", group)}
-    monkeypatch.setattr(base, "_entry_points", lambda: dict(fake))
-    monkeypatch.setattr(base, "_BROKEN", {})
-    monkeypatch.setattr(base, "_WARNED", set())
+    monkeypatch.setattr(registry, "_entry_points", lambda: dict(fake))
+    monkeypatch.setattr(registry, "_BROKEN", {})
+    monkeypatch.setattr(registry, "_WARNED", set())
     with pytest.warns(RuntimeWarning) as caught:
-        names = base.controller_names()
+        names = registry.controller_names()
     assert "lai2011" in names and not {"gone", "func", "abstract"} & set(names)
     assert len(caught) == 3
     for name, why in [("gone", "No module named 'no_such_module_here'"),
-                      ("func", "is not a subclass of arm_controller.base.Controller"),
+                      ("func", "is not a subclass of arm_controller.interface.Controller"),
                       ("abstract", "does not implement ['compute', 'status']")]:
-        with pytest.raises(base.ControllerError, match=f"'{name}'") as error:
-            base.controller_class(name)
+        with pytest.raises(ControllerError, match=f"'{name}'") as error:
+            registry.controller_class(name)
         assert why in str(error.value)
 
 
@@ -185,7 +186,7 @@ def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Pat
     assert bad.returncode == 2, bad.stdout + bad.stderr
     assert "'broken' = 'no_such_module_here:Law'" in bad.stderr
     assert "No module named 'no_such_module_here'" in bad.stderr
-    listing = subprocess.run([sys.executable, "-c", "from arm_controller.base import "
+    listing = subprocess.run([sys.executable, "-c", "from arm_controller.registry import "
                               "controller_names; print(controller_names())"], env=env,
                              capture_output=True, text=True, timeout=120, check=True)
     assert listing.stdout.strip() == "['lai2011', 'torque_limited']"

@@ -43,7 +43,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import Array, Controller, ControllerError, Transition
+from arm_controller.errors import ControllerError
+from arm_controller.interface import Array, Controller, Transition
 from arm_model import ArmModel, fast3, rk4_step
 
 from .bag_io import StatusRecord, write_bag

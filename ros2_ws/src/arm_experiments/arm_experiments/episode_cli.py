@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from arm_controller.base import ControllerError, controller_class, make_controller
+from arm_controller.errors import ControllerError
+from arm_controller.registry import controller_class, make_controller
 from arm_model import ArmModel
 
 from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text

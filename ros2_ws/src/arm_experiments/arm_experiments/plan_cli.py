@@ -20,8 +20,10 @@ from typing import Any
 
 import numpy as np
 import yaml
-from arm_controller import torque_limited_plans as plans
-from arm_controller.base import Controller, ControllerError
+from arm_controller.errors import ControllerError
+from arm_controller.interface import checked_limits
+from arm_controller.torque_limited import TorqueLimitedController, law_plan_for
+from arm_controller.torque_limited import store as plans
 from arm_model import ArmModel
 
 SubParsers = argparse._SubParsersAction
@@ -63,14 +65,10 @@ def build(model: ArmModel, limits: tuple[float, ...] | None, params: dict[str, A
           force: bool = False) -> dict[str, Any]:
     """Find (or, if there is none or ``force``, plan and cache) the plan of
     ``torque_limited`` for this model, limits and parameters; returns its listing row."""
-    from arm_controller.torque_limited import TorqueLimitedController, _setup_for
-
-    # The base class checks parameter names and limits (nothing is planned there).
-    checked = object.__new__(TorqueLimitedController)
-    Controller.__init__(checked, model, params, limits)
-    setup = _setup_for(model, checked.params, np.asarray(checked.limits, dtype=float),
-                       replan=force)
-    return {"key": setup.key, "file": str(setup.plan_file), **setup.stored.meta}
+    # The controller's own checks of parameter names and limits (nothing is planned there).
+    checked = TorqueLimitedController.checked_parameters(params)
+    plan = law_plan_for(model, checked, checked_limits(model, limits), replan=force)
+    return {"key": plan.key, "file": str(plan.plan_file), **plan.stored.meta}
 
 
 def _run(args: argparse.Namespace) -> int:

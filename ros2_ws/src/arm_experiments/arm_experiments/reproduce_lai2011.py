@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import make_controller
 from arm_controller.lai2011 import Lai2011Controller
 from arm_controller.regions import absolute_angle_distances, wrap
+from arm_controller.registry import make_controller
 from arm_model import ArmModel
 
 from .bag_io import read_bag

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from arm_controller.base import ControllerError, make_batch_law, make_controller
+from arm_controller.errors import ControllerError
+from arm_controller.registry import make_batch_law, make_controller
 from arm_model import ArmModel
 
 from .episode import EpisodeConfig, PlantOptions, simulate

@@ -2,7 +2,7 @@
 
 ``simulate_batch`` runs B trajectories in lock step: the plant is the same RK4 / ZOH /
 saturation model as :mod:`arm_experiments.episode` (vectorized over B), the controller is the
-controller's :class:`~arm_controller.base.BatchLaw` (vectorized for ``lai2011``; controllers
+controller's :class:`~arm_controller.interface.BatchLaw` (vectorized for ``lai2011``; controllers
 without one run through the loop fallback, one instance per trajectory, same results but
 slower). Trajectories whose state blows up are frozen and reported as diverged.
 
@@ -26,8 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import Array, BatchLaw, LoopBatchLaw, make_batch_law
+from arm_controller.interface import Array, BatchLaw, LoopBatchLaw
 from arm_controller.regions import RegionParameters, in_balance_region, wrap
+from arm_controller.registry import make_batch_law
 from arm_model import ArmModel, fast3, rk4_step
 from numpy.typing import NDArray
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_controller.base import make_batch_law
+from arm_controller.registry import make_batch_law
 from arm_experiments.benchmark.categories import (
     CATEGORIES,
     BenchmarkSpec,

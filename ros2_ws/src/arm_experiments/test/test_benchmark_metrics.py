@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import make_batch_law, make_controller
+from arm_controller.registry import make_batch_law, make_controller
 from arm_experiments.benchmark import metrics
 from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 from arm_experiments.sweep import simulate_batch

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_controller.base import make_controller
+from arm_controller.registry import make_controller
 from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
 from arm_model import ArmModel
 from arm_tools.cli import main as armctl

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import Array, Controller, ControllerStatus, LoopBatchLaw
+from arm_controller.interface import Array, Controller, ControllerStatus, LoopBatchLaw
 from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
@@ -84,7 +84,7 @@ def test_coulomb_holds_the_arm_when_gravity_is_below_fc(model: ArmModel) -> None
 
 
 def test_zero_options_reproduce_the_old_trajectories_exactly(model: ArmModel) -> None:
-    from arm_controller.base import make_batch_law, make_controller
+    from arm_controller.registry import make_batch_law, make_controller
 
     config = EpisodeConfig(duration=1.0, dt=1e-3)
     x0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)

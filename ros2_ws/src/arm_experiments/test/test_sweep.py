@@ -11,15 +11,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pytest
-from arm_controller import base
-from arm_controller.base import (
-    Controller,
-    ControllerStatus,
-    LoopBatchLaw,
-    make_batch_law,
-    make_controller,
-    register_controller,
-)
+from arm_controller import registry
+from arm_controller.interface import Controller, ControllerStatus, LoopBatchLaw
+from arm_controller.registry import make_batch_law, make_controller, register_controller
 from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 from arm_experiments.sweep import SweepGrid, simulate_batch
 from arm_model import ArmModel
@@ -56,7 +50,7 @@ def damper() -> Iterator[str]:
     """Register the test controller for one test only (the registry is process-global)."""
     register_controller("test_damper")(Damper)
     yield "test_damper"
-    base._REGISTRY.pop("test_damper", None)
+    registry._REGISTRY.pop("test_damper", None)
 
 
 @pytest.mark.parametrize("policy", ["paper", "latched"])

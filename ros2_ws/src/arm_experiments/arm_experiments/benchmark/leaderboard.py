@@ -1,6 +1,6 @@
 """``armctl benchmark leaderboard``: nominal metrics and robustness of every registered controller.
 
-Entries: every name of ``base.controller_names()`` with its default parameters, except that
+Entries: every name of ``registry.controller_names()`` with its default parameters, except that
 ``lai2011`` appears twice, as printed (``policy: paper``) and latched (``policy: latched``).
 For each entry: one nominal episode (``episode.simulate`` from the paper's x0, the preset's
 torque limits, ``spec.duration``) scored with :mod:`.metrics` (double_pendulum's metric set
@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import controller_names, make_controller
 from arm_controller.regions import RegionParameters, in_balance_region
+from arm_controller.registry import controller_names, make_controller
 from arm_model import ArmModel
 
 from ..episode import EpisodeConfig, PlantOptions, simulate

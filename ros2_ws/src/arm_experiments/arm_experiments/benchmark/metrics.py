@@ -23,7 +23,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from arm_controller.base import Array
+from arm_controller.interface import Array
 from numpy.typing import ArrayLike
 
 #: double_pendulum's simulation leaderboard (score v2): weights and normalizations

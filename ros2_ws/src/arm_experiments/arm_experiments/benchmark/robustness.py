@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import make_batch_law
+from arm_controller.registry import make_batch_law
 from arm_model import ArmModel
 
 from ..episode import EpisodeConfig, PlantOptions, write_json

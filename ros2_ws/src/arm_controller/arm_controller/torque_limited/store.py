@@ -1,4 +1,5 @@
-"""Stored swing-up plans of ``torque_limited``: shipped with the package, or cached on disk.
+"""The plan store of ``torque_limited``: shipped plans, the on-disk cache, and the markers of
+searches that found no plan (lookup, caching and no-plan markers all live here).
 
 Planning (collocation, TVLQR, the region-of-attraction estimate) takes 10-60 s; a stored plan
 loads in milliseconds. A plan is stored as one compressed ``.npz`` named by its key,
@@ -18,7 +19,9 @@ bounds, and the reference must be reproduced by re-integrating the stored knots 
 *current* dynamics (so a plan made for other coefficients is never flown). A file that fails
 is ignored (and a cached one replaced). A search that found no plan leaves
 ``noplan-<key>.txt`` in the cache with its message, so the same request fails at once next
-time (``armctl plan --force`` searches again).
+time (``armctl plan --force`` searches again). :func:`obtain` is the whole policy: find,
+else (unless only stored plans are allowed) call the planner it is given, cache what it
+returns, remember what it could not find.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import math
 import os
 import sys
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,11 +40,15 @@ from typing import Any
 import numpy as np
 from arm_model import ArmModel
 
-from .base import Array
+from arm_controller.errors import ControllerError
+
+from .collocation import resample
+from .dynamics import HANGING_STATE, Array
 
 #: Bump when the planner's algorithm changes what it returns (invalidates every stored plan).
 PLANNER_VERSION = 4
-SHIPPED_DIR = Path(__file__).resolve().parent / "plans"
+#: the package data ``arm_controller/plans/`` (``armctl plan --ship`` writes there)
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "plans"
 #: the reference must match the re-integrated knots to this (rad, rad/s)
 REPLAY_TOLERANCE = 1e-9
 
@@ -52,7 +59,7 @@ def cache_dir() -> Path:
     return Path(root) / "arm_controller" / "plans"
 
 
-def _floats(values: Any) -> list[float | str]:
+def json_floats(values: Any) -> list[float | str]:
     """JSON-stable floats (repr round-trips; inf as a string)."""
     out: list[float | str] = []
     for v in np.asarray(values, dtype=float).ravel().tolist():
@@ -64,12 +71,12 @@ def plan_key(model: ArmModel, limits: Array, settings: Mapping[str, Any]) -> str
     """The hash that names a stored plan (see the module docstring)."""
     c = model.coefficients
     blob = {"version": PLANNER_VERSION,
-            "model": {"a": _floats(c.a), "beta": _floats(c.beta),
-                      "friction": _floats(c.friction), "n": model.n,
+            "model": {"a": json_floats(c.a), "beta": json_floats(c.beta),
+                      "friction": json_floats(c.friction), "n": model.n,
                       "passive": list(model.passive_joints)},
-            "limits": _floats(limits),
+            "limits": json_floats(limits),
             "settings": {k: (None if v is None else
-                             v if isinstance(v, str) else _floats(v))
+                             v if isinstance(v, str) else json_floats(v))
                          for k, v in sorted(settings.items())}}
     text = json.dumps(blob, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -96,7 +103,6 @@ class StoredPlan:
     roa: float
     meta: dict[str, Any]
 
-
     @property
     def plan_duration(self) -> float:
         return self.x.shape[0] * self.dt
@@ -119,9 +125,7 @@ def save(path: Path, plan: StoredPlan) -> None:
 
 def _replay(model: ArmModel, knots: Array, knot_u: Array, dt: float, samples: int) -> Array:
     """The reference at dt re-integrated from every knot with the current dynamics (the
-    planner's own resampling, ``torque_limited.resample``)."""
-    from .torque_limited import resample
-
+    planner's own resampling, :func:`.collocation.resample`)."""
     return resample(model, knots, knot_u, dt, samples // knot_u.shape[0])
 
 
@@ -164,8 +168,7 @@ def _invalid(plan: StoredPlan, model: ArmModel) -> str:
         return f"roa must be > 0 (got {plan.roa})"
     if np.any(np.abs(plan.u) > plan.bounds * (1 + 1e-12)):
         return "feedforward torques exceed the plan's bounds"
-    hanging = np.array([math.pi, 0.0, 0.0, 0.0, 0.0, 0.0])
-    if np.max(np.abs(plan.knots[0] - hanging)) > 1e-12:
+    if np.max(np.abs(plan.knots[0] - HANGING_STATE)) > 1e-12:
         return "the plan does not start at the hanging rest"
     replay = _replay(model, plan.knots, plan.knot_u, plan.dt, k)
     gap = float(np.max(np.abs(replay - plan.x)))
@@ -211,3 +214,48 @@ def plan_metrics(x: Array, dt: float) -> dict[str, Any]:
     return {"peak_abs_dq": np.abs(x[:, 3:]).max(axis=0).round(3).tolist(),
             "turns_total": (np.abs(dphi).sum(axis=0) * dt / (2 * math.pi)).round(3).tolist(),
             "turns_net": ((phi[-1] - phi[0]) / (2 * math.pi)).round(3).tolist()}
+
+
+def no_plan_marker(key: str) -> Path:
+    """Where a search that found no plan for ``key`` is remembered (its message)."""
+    return cache_dir() / f"noplan-{key}.txt"
+
+
+def obtain(model: ArmModel, limits: Array, key: str, planner: Callable[[], StoredPlan],
+           stored_only: bool = False, replan: bool = False) -> tuple[StoredPlan, Path]:
+    """The plan for ``key`` and its file: shipped or cached (unless ``replan``), else made by
+    ``planner`` and cached (a read-only cache only warns). ControllerError when
+    ``stored_only`` and none is stored, when an earlier search for ``key`` found nothing
+    (its marker, unless ``replan``), or when ``planner`` raises it (then remembered)."""
+    found = None if replan else find(key, model)
+    if found is not None:
+        return found
+    if stored_only:
+        raise ControllerError(
+            f"plan_source=stored: no stored torque_limited plan for model "
+            f"{model.params.name!r}, limits {limits.tolist()} and these parameters "
+            f"(key {key}; looked in {SHIPPED_DIR} and {cache_dir()}); "
+            f"build it with `armctl plan --preset {model.params.name} "
+            f"--torque-limit {','.join(f'{v:g}' for v in limits)}` or set "
+            "plan_source=auto")
+    # A search that found nothing is remembered too (it can take minutes).
+    marker = no_plan_marker(key)
+    if not replan and marker.is_file():
+        raise ControllerError(f"{marker.read_text().strip()} (remembered in {marker}; "
+                              "`armctl plan ... --force` searches again)")
+    try:
+        stored = planner()
+    except ControllerError as exc:
+        try:
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.write_text(f"{exc}\n")
+        except OSError:
+            pass
+        raise
+    marker.unlink(missing_ok=True)
+    path = cache_dir() / f"plan-{key}.npz"
+    try:
+        save(path, stored)
+    except OSError as exc:     # a read-only cache is not fatal: plan next time again
+        print(f"torque_limited: cannot cache the plan in {path}: {exc}", file=sys.stderr)
+    return stored, path
