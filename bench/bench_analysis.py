@@ -16,10 +16,10 @@ from functools import partial
 import control
 import numpy as np
 from arm_analysis import lie
+from arm_analysis.answer import answer_query
 from arm_analysis.linear import linear_at_equilibrium
 from arm_analysis.maps import degree_grid, vibration_map
 from arm_analysis.models import build_model
-from arm_analysis.report import answer_query
 from arm_analysis.stlc import stlc_test
 from arm_analysis.vibration import (
     flexible_model,

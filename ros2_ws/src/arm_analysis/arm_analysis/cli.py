@@ -10,14 +10,13 @@ null. Values may start with a minus (``--q -0.5,0.3,0.2``, ``--q=-0.5,0.3,0.2``)
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .answer import ControllabilityReport, answer_query, dumps
 from .errors import QueryError
-from .report import ControllabilityReport, answer_query, dumps
 from .stlc import DEFAULT_DEPTH
 
 
@@ -177,23 +176,3 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                       help="Chen 2007 section 5: every link flexible, one mode each")
     maps.add_argument("--out", type=Path, default=Path("out/analysis"), help="output directory")
     maps.set_defaults(func=_run_map)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m arm_analysis.cli``), same parser as ``armctl analyze``."""
-    from arm_tools.cli_args import accept_negative_values_everywhere
-
-    top = argparse.ArgumentParser(prog="arm_analysis")
-    register(top.add_subparsers(dest="verb", required=True))
-    accept_negative_values_everywhere(top)
-    args = top.parse_args(["analyze", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args))
-    except (ValueError, TypeError) as exc:
-        print(f"arm_analysis: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-

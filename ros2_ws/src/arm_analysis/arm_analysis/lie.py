@@ -100,39 +100,6 @@ def letter_counts(bracket: Bracket, m: int) -> tuple[int, ...]:
     return tuple(counts)
 
 
-def parse_bracket(text: str, m: int) -> Bracket:
-    """Inverse of ``bracket_name``: '[g1, [f, g2]]' -> (1, (0, 2)). ValueError if malformed."""
-    tokens = text.replace("[", " [ ").replace("]", " ] ").replace(",", " , ").split()
-    position = 0
-
-    def parse() -> Bracket:
-        nonlocal position
-        if position >= len(tokens):
-            raise ValueError(f"bracket {text!r} ends early")
-        token = tokens[position]
-        position += 1
-        if token == "[":
-            left = parse()
-            if position >= len(tokens) or tokens[position] != ",":
-                raise ValueError(f"bracket {text!r}: expected ',' after {bracket_name(left)}")
-            position += 1
-            right = parse()
-            if position >= len(tokens) or tokens[position] != "]":
-                raise ValueError(f"bracket {text!r}: expected ']'")
-            position += 1
-            return (left, right)
-        if token == "f":
-            return 0
-        if token.startswith("g") and token[1:].isdigit() and 1 <= int(token[1:]) <= m:
-            return int(token[1:])
-        raise ValueError(f"bracket {text!r}: unknown field {token!r} (use f, g1..g{m})")
-
-    result = parse()
-    if position != len(tokens):
-        raise ValueError(f"bracket {text!r} has trailing text")
-    return result
-
-
 @dataclass(frozen=True)
 class SystemShape:
     """What the symbolic system depends on: the cache key."""

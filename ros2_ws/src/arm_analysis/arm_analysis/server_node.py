@@ -13,7 +13,7 @@ only), ``max_links`` (default 4, in [2, 10]: larger models are rejected), ``symb
 true: answer the default query once at start-up, so the first request finds the caches warm).
 
 Each request is checked first (model name, max_links, the lengths of ``configuration``,
-``passive_joints`` and ``tests``), then answered by :func:`arm_analysis.report.answer_query` in
+``passive_joints`` and ``tests``), then answered by :func:`arm_analysis.answer.answer_query` in
 the worker, whose report maps 1:1 to the response fields; the models and the symbolic work are
 cached in the worker, whole answers here by request. A bad request, or one over a limit, gets
 ``success: false`` and the reason in ``message`` (a limit's message starts with its parameter
@@ -32,6 +32,7 @@ from arm_interfaces.srv import Controllability
 from arm_model import ArmParameters, load_model_source
 from arm_model.errors import ArmModelError
 from arm_tools.node_main import run_node
+from arm_tools.topics import CONTROLLABILITY
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -79,7 +80,7 @@ class ControllabilityServer(Node):
         self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
         self.worker = QueryWorker()
         self.worker.start()      # it imports while the node comes up
-        self.create_service(Controllability, "/arm_analysis/controllability", self._on_request)
+        self.create_service(Controllability, CONTROLLABILITY, self._on_request)
         self.get_logger().info(
             f"serving /arm_analysis/controllability (model {self.model}, models_dir "
             f"{self.models_dir or '(none: presets only)'}, max_links {self.limits.max_links}, "

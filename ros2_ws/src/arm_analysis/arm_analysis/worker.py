@@ -155,8 +155,8 @@ def serve(read_fd: int, write_fd: int, parent: int) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     inbox, outbox = Connection(read_fd, writable=False), Connection(write_fd, readable=False)
+    from .answer import answer_query
     from .fields import error_response_fields
-    from .report import answer_query
 
     try:
         outbox.send("ready")

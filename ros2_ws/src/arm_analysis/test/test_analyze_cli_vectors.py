@@ -2,7 +2,7 @@
 
 ``--q -0.5,0.3,0.2`` used to fail in argparse ("expected at least one argument"): the word was
 read as an option. Checked for every analysis verb in both spellings through the verbs' own
-parser (:func:`arm_analysis.cli.main` builds the same parser armctl registers), and end to end:
+parser (as armctl registers it), and end to end through ``armctl`` itself:
 the configuration reaches the analysis (the JSON details echo the state analysed).
 """
 
@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 
 import pytest
-from arm_analysis.cli import main
 from arm_tools.cli import build_parser
+from arm_tools.cli import main as armctl
 
 Q = "-0.5,0.3,0.2"
 Q_VALUES = [-0.5, 0.3, 0.2]
@@ -37,13 +37,14 @@ def test_q_negative_first_value_every_verb(verb: str, words: list[str]) -> None:
 @pytest.mark.parametrize("words", [["--q", Q], [f"--q={Q}"]])
 def test_q_negative_first_value_reaches_the_analysis(verb: str, words: list[str],
                                                      capsys: pytest.CaptureFixture[str]) -> None:
-    assert main([verb, "--no-gravity", *words, "--json"]) == 0
+    assert armctl(["analyze", verb, "--no-gravity", *words, "--json"]) == 0
     details = json.loads(json.loads(capsys.readouterr().out)["details_json"])
     assert details["state"] == pytest.approx([*Q_VALUES, 0.0, 0.0, 0.0])
 
 
 def test_q_negative_degrees(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["controllability", "--no-gravity", "--degrees", "--q=-90,0,45", "--json"]) == 0
+    assert armctl(["analyze", "controllability", "--no-gravity", "--degrees", "--q=-90,0,45",
+                   "--json"]) == 0
     details = json.loads(json.loads(capsys.readouterr().out)["details_json"])
     assert details["state"] == pytest.approx([-1.5707963, 0.0, 0.7853982, 0.0, 0.0, 0.0])
 

@@ -145,10 +145,3 @@ def test_lyndon_basis_has_the_dimensions_of_the_free_lie_algebra() -> None:
     words = lie.lyndon_words(3, 5)
     for length in range(1, 6):
         assert sum(len(w) == length for w in words) == _witt(3, length)
-
-
-def test_bracket_names_round_trip() -> None:
-    for bracket in lie.lyndon_brackets(2, 4):
-        assert lie.parse_bracket(lie.bracket_name(bracket), 2) == bracket
-    with pytest.raises(ValueError, match="unknown field"):
-        lie.parse_bracket("[g3, f]", 2)

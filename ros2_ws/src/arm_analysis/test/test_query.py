@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from arm_analysis.answer import answer_query, error_response_fields
 from arm_analysis.errors import NotAnEquilibriumError, QueryError
-from arm_analysis.report import answer_query, error_response_fields
 from arm_tools.cli import main as armctl
 
 SRV = Path(__file__).resolve().parents[2] / "arm_interfaces" / "srv" / "Controllability.srv"

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from arm_analysis.answer import answer_query
 from arm_analysis.remote import (
     InvalidModelError,
     LimitError,
@@ -20,7 +21,6 @@ from arm_analysis.remote import (
     prepare_query,
     resolve_model,
 )
-from arm_analysis.report import answer_query
 from arm_analysis.worker import BudgetExceededError, QueryWorker
 from arm_model import ArmParameters
 from arm_model.parameters import Link

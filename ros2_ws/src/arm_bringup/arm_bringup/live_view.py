@@ -27,6 +27,7 @@ from typing import Any
 import foxglove
 from arm_interfaces.msg import ControllerStatus
 from arm_model import ArmModel
+from arm_tools import topics
 from arm_tools.node_main import run_node
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -45,7 +46,6 @@ from arm_bringup.live_view_core import (
     status_message,
 )
 
-GRAPH_COMMANDS = "/effort_controller/commands"
 DESCRIPTION_PERIOD_S = 2.0      # late subscribers get the URDF within this (wall) time
 
 
@@ -87,10 +87,10 @@ class LiveView(Node):
         self.sent = 0
         self._description_at = -math.inf
         best_effort = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(JointState, "/joint_states", self._on_state, best_effort)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, best_effort)
         # Status is 50 Hz plus each transition: reliable, so no mode change is missed.
         self.create_subscription(ControllerStatus, STATUS, self._on_status, QoSProfile(depth=50))
-        self.create_subscription(Float64MultiArray, GRAPH_COMMANDS, self._on_commands,
+        self.create_subscription(Float64MultiArray, topics.COMMANDS, self._on_commands,
                                  best_effort)
         self.create_timer(0.25, self._tick)
         # The line tests and users read the port from (--port 0 picks a free one).

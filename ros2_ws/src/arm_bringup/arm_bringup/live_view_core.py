@@ -47,23 +47,18 @@ from dataclasses import dataclass
 from typing import Any
 
 from arm_model.urdf import root_link
+from arm_tools.topics import JOINT_STATES, ROBOT_DESCRIPTION, STATUS, STRING_TYPE, TF, TYPES
 
+from arm_bringup.errors import ViewError
 from arm_bringup.tf_frames import TfChain, TfSampler
 
-TF = "/tf"
-ROBOT_DESCRIPTION = "/robot_description"
-JOINT_STATES = "/joint_states"
+# The view's own channels (the others carry the graph's topics under their names).
 ENERGY = "/arm/energy"
-STATUS = "/arm_controller/status"
 COMMANDS = "/arm/commands"
 
 ROOT_FRAME = "world"
 DEFAULT_RATE_HZ = 50.0
 MAX_RATE_HZ = 1000.0
-
-
-class ViewError(ValueError):
-    """Bad input for ``armctl view`` (armctl prints it and exits with code 2)."""
 
 
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"},
@@ -85,9 +80,9 @@ SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
                 "timestamp": _TIME, "parent_frame_id": {"type": "string"},
                 "child_frame_id": {"type": "string"}, "translation": _VEC3,
                 "rotation": _QUAT}}}}}),
-    ROBOT_DESCRIPTION: ("std_msgs/msg/String", {
+    ROBOT_DESCRIPTION: (STRING_TYPE, {
         "type": "object", "properties": {"data": {"type": "string"}}}),
-    JOINT_STATES: ("sensor_msgs/msg/JointState", {
+    JOINT_STATES: (TYPES[JOINT_STATES], {
         "type": "object", "properties": {"header": _HEADER, "name": _STRINGS,
                                          "position": _NUMBERS, "velocity": _NUMBERS,
                                          "effort": _NUMBERS}}),
@@ -97,7 +92,7 @@ SCHEMAS: dict[str, tuple[str, dict[str, Any]]] = {
             "energy": {"type": "number", "description": "E, Lai 2011 eq. (2) (J)"},
             "upright_energy": {"type": "number", "description": "E0, Lai 2011 eq. (5) (J)"},
             "energy_error": {"type": "number", "description": "E - E0 (J)"}}}),
-    STATUS: ("arm_interfaces/msg/ControllerStatus", {
+    STATUS: (TYPES[STATUS], {
         "type": "object", "properties": {
             "header": _HEADER, "controller": {"type": "string"}, "mode": {"type": "string"},
             "last_transition": {"type": "string"}, "energy": {"type": "number"},

@@ -31,15 +31,11 @@ from collections import deque
 from collections.abc import Collection
 from dataclasses import dataclass, field
 
-JOINT_STATES = "/joint_states"
-COMMANDS = "/effort_controller/commands"
-STATUS = "/arm_controller/status"
-CLOCK = "/clock"
+from arm_tools.topics import CLOCK, COMMANDS, JOINT_STATES, STATUS, TYPES
+
 TOPICS = {  # topic: (type, rank in the write order of equal stamps)
-    CLOCK: ("rosgraph_msgs/msg/Clock", 0),
-    JOINT_STATES: ("sensor_msgs/msg/JointState", 1),
-    COMMANDS: ("std_msgs/msg/Float64MultiArray", 2),
-    STATUS: ("arm_interfaces/msg/ControllerStatus", 3),
+    topic: (TYPES[topic], rank) for rank, topic in enumerate((CLOCK, JOINT_STATES, COMMANDS,
+                                                              STATUS))
 }
 _STAMP = struct.Struct("<iI")
 

@@ -38,6 +38,16 @@ import arm_tools.node_main  # noqa: F401 - first: quiet signals during the impor
 from arm_interfaces.msg import ControllerStatus
 from arm_tools.bag import BagWriter
 from arm_tools.node_main import run_node
+from arm_tools.topics import (
+    CLOCK_TYPE,
+    COMMAND_TYPE,
+    JOINT_STATE_TYPE,
+    ROBOT_DESCRIPTION,
+    STATUS_TYPE,
+    STRING_TYPE,
+    TF,
+    TF_TYPE,
+)
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -55,10 +65,8 @@ from arm_bringup.recorder_core import (
     StopRule,
     status_mode,
 )
-from arm_bringup.tf_frames import TF_TYPE, TfChain, TfSampler, joint_state_values
+from arm_bringup.tf_frames import TfChain, TfSampler, joint_state_values
 
-ROBOT_DESCRIPTION = "/robot_description"
-TF = "/tf"
 # As robot_state_publisher offers /robot_description (latched) and tf2_ros's
 # TransformBroadcaster offers /tf (reliable, volatile, keep last 100).
 ROBOT_DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -69,10 +77,10 @@ TF_QOS = QoSProfile(depth=100)
 FLUSH_NS = 250_000_000
 
 MESSAGE_TYPES: dict[str, type] = {
-    "rosgraph_msgs/msg/Clock": Clock,
-    "sensor_msgs/msg/JointState": JointState,
-    "std_msgs/msg/Float64MultiArray": Float64MultiArray,
-    "arm_interfaces/msg/ControllerStatus": ControllerStatus,
+    CLOCK_TYPE: Clock,
+    JOINT_STATE_TYPE: JointState,
+    COMMAND_TYPE: Float64MultiArray,
+    STATUS_TYPE: ControllerStatus,
 }
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
@@ -114,7 +122,7 @@ class RecorderNode(Node):
             self.bag.add_topic(topic, type_name)   # offered QoS: reliable, volatile, depth 10
             self.create_subscription(MESSAGE_TYPES[type_name], topic,
                                      functools.partial(self._on_data, topic), deep, raw=True)
-        self.bag.add_topic(ROBOT_DESCRIPTION, "std_msgs/msg/String", ROBOT_DESCRIPTION_QOS)
+        self.bag.add_topic(ROBOT_DESCRIPTION, STRING_TYPE, ROBOT_DESCRIPTION_QOS)
         self.bag.write(ROBOT_DESCRIPTION, 0, String(data=urdf))      # the bag's first message
         self.written += 1
         if self.tf_chain is not None:

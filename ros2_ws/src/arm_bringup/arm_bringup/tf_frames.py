@@ -34,10 +34,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from arm_model.urdf import Vec3, root_link, urdf_joints
+from arm_tools.topics import TF_TYPE
 
 Quat = tuple[float, float, float, float]   # x, y, z, w (geometry_msgs order)
 
-TF_TYPE = "tf2_msgs/msg/TFMessage"
 
 
 def quat_multiply(a: Quat, b: Quat) -> Quat:

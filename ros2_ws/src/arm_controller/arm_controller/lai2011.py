@@ -36,7 +36,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-from arm_model import ArmModel, fast3
+from arm_model import ArmModel, fast3, wrap_angle
 
 from arm_controller.errors import ControllerError
 from arm_controller.interface import Array, BatchLaw, Controller, ControllerStatus, Transition
@@ -50,7 +50,6 @@ from .regions import (
     TWO_PI,
     RegionParameters,
     angle_distance,
-    wrap,
 )
 
 POLICIES = ("paper", "latched")
@@ -333,7 +332,7 @@ class Lai2011Batch(BatchLaw):
         f3, a3, b3, energy = self._terms(q1, q2, q3, v1, v2, v3)
         err = energy - s.e0
         d = angle_distance(np.stack([q1, q1 + q2, q1 + q2 + q3]))
-        x3 = wrap(q3)
+        x3 = wrap_angle(q3)
         in_balance = ((d[0] <= p.lambda1) & (d[1] <= p.lambda2) & (d[2] <= p.lambda3)
                       & (np.abs(err) <= p.lambda4))
         in_pumping = (np.abs(x3) <= p.rho1) & (np.abs(v3) <= p.rho2)
@@ -353,7 +352,7 @@ class Lai2011Batch(BatchLaw):
         raw3 = (-x3 - f3 - a3 * tau1 - s.eta1 * v3) / b3                      # (13)
         balancing = new == BALANCE
         if np.any(balancing):
-            xw = np.stack([wrap(q1), wrap(q2), x3, v1, v2, v3], axis=-1)[balancing]
+            xw = np.stack([wrap_angle(q1), wrap_angle(q2), x3, v1, v2, v3], axis=-1)[balancing]
             u = -xw @ s.gain.T                                                # (24)
             raw1[balancing] = u[:, 0]
             raw3[balancing] = u[:, 1]

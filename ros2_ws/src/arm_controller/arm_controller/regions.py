@@ -8,10 +8,11 @@
 
 "mod(x / y)" in eqs. (8) and (10) is x modulo y with the sign of y, so
 ``min(mod(x, 2 pi), 2 pi - mod(x, 2 pi))`` is the distance of x from the nearest multiple of
-2 pi, i.e. |wrap(x)| with wrap to (-pi, pi]. Eq. (8) applies it to the *absolute* link angles
-q1, q1 + q2, q1 + q2 + q3. Eq. (10) applies it to x3 = q3 and, as printed, to the velocity
-x6 = dq3 as well; an angular *velocity* has no 2 pi periodicity, so the velocity condition is
-read as |x6| <= rho2 (identical whenever |x6| < pi, which holds wherever it can be true).
+2 pi, i.e. |arm_model.wrap_angle(x)| (wrap to (-pi, pi]). Eq. (8) applies it to the
+*absolute* link angles q1, q1 + q2, q1 + q2 + q3. Eq. (10) applies it to x3 = q3 and, as
+printed, to the velocity x6 = dq3 as well; an angular *velocity* has no 2 pi periodicity, so
+the velocity condition is read as |x6| <= rho2 (identical whenever |x6| < pi, which holds
+wherever it can be true).
 
 Precedence follows from the set differences: balance (Sigma2) first, then pumping (Sigma12 of
 the swing-up area), otherwise posture (Sigma11).
@@ -39,21 +40,6 @@ def angle_distance(angle: ArrayLike) -> Array:
     """
     r = np.mod(np.asarray(angle, dtype=float), TWO_PI)
     return np.minimum(r, TWO_PI - r)
-
-
-def angle_distance_scalar(angle: float) -> float:
-    """Scalar form of :func:`angle_distance` (math.fmod-free: Python's % has the divisor's sign)."""
-    r = angle % TWO_PI
-    return min(r, TWO_PI - r)
-
-
-def wrap(angle: ArrayLike) -> Array:
-    """Wrap to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), TWO_PI)
-
-
-def wrap_scalar(angle: float) -> float:
-    return math.pi - (math.pi - angle) % TWO_PI
 
 
 @dataclass(frozen=True)
@@ -85,25 +71,3 @@ def in_balance_region(q: ArrayLike, energy_error: ArrayLike, p: RegionParameters
 def in_pumping_condition(q3: ArrayLike, dq3: ArrayLike, p: RegionParameters) -> NDArray[np.bool_]:
     """The conditions of Sigma12, Lai 2011 eq. (10): dist(x3, 2 pi Z) <= rho1 and |x6| <= rho2."""
     return (angle_distance(q3) <= p.rho1) & (np.abs(np.asarray(dq3, dtype=float)) <= p.rho2)
-
-
-def classify(q: ArrayLike, dq: ArrayLike, energy_error: ArrayLike,
-             p: RegionParameters) -> NDArray[np.int_]:
-    """Region of each state: BALANCE (Sigma2), PUMPING (Sigma12) or POSTURE (Sigma11).
-
-    Lai 2011 eqs. (7)-(10). q, dq: (..., 3); energy_error: (...). Returns int codes (...).
-    """
-    qa = np.asarray(q, dtype=float)
-    dqa = np.asarray(dq, dtype=float)
-    balance = in_balance_region(qa, energy_error, p)
-    pumping = in_pumping_condition(qa[..., 2], dqa[..., 2], p)
-    return np.where(balance, BALANCE, np.where(pumping, PUMPING, POSTURE))
-
-
-def balance_condition_text(p: RegionParameters) -> str:
-    return (f"eq. (8): |q1|,|q1+q2|,|q1+q2+q3| (mod 2pi) <= {p.lambda1:.4g},{p.lambda2:.4g},"
-            f"{p.lambda3:.4g} and |E-E0| <= {p.lambda4:.4g}")
-
-
-def pumping_condition_text(p: RegionParameters) -> str:
-    return f"eq. (10): |q3| (mod 2pi) <= {p.rho1:.3g} and |dq3| <= {p.rho2:.3g}"

@@ -32,6 +32,7 @@ import numpy as np
 from arm_interfaces.msg import ControllerStatus
 from arm_model import ArmModel
 from arm_tools.node_main import run_node
+from arm_tools.topics import COMMANDS, JOINT_STATES, STATUS
 from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, serialize_canonical
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -100,12 +101,12 @@ class SwingupNode(Node):
         # recorder must not lose commands when it lags.
         deep = QoSProfile(depth=10000)
         self.command_pub = self.create_publisher(Float64MultiArray,
-                                                 "/effort_controller/commands", deep)
-        self.status_pub = self.create_publisher(ControllerStatus, "/arm_controller/status", deep)
+                                                 COMMANDS, deep)
+        self.status_pub = self.create_publisher(ControllerStatus, STATUS, deep)
         # Keep only the newest state: a controller that lags must act on fresh data.
         self.states = JointStateDecoder(self.names)
         self.commands = Float64ArrayCodec()
-        self.create_subscription(JointState, "/joint_states", self._on_state,
+        self.create_subscription(JointState, JOINT_STATES, self._on_state,
                                  QoSProfile(depth=1), raw=True)
         # Until the recorder is matched, the newest state waits here (the sim waits for its
         # command in lockstep), so the recorder sees every command from t = 0 on.

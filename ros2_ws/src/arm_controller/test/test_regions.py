@@ -1,4 +1,5 @@
-"""Lai 2011 eqs. (7)-(10): region classification on crafted states, including wrap-around."""
+"""Lai 2011 eqs. (8) and (10): the balance region and the pumping condition on crafted states,
+including wrap-around."""
 
 from __future__ import annotations
 
@@ -7,13 +8,10 @@ import math
 import numpy as np
 import pytest
 from arm_controller.regions import (
-    BALANCE,
-    POSTURE,
-    PUMPING,
     RegionParameters,
     angle_distance,
-    classify,
     in_balance_region,
+    in_pumping_condition,
 )
 
 P = RegionParameters()
@@ -46,20 +44,9 @@ def test_balance_region_eq8(q: list[float], error: float, expected: bool) -> Non
     assert bool(in_balance_region(np.array(q), error, P)) is expected
 
 
-def test_classify_precedence_and_pumping_conditions() -> None:
-    q = np.array([
-        [0.0, 0.0, 0.0],              # balance wins over pumping (Sigma1 = Sigma - Sigma2)
-        [math.pi, 0.0, 5e-5],         # |q3| <= rho1 and |dq3| <= rho2: pumping
-        [math.pi, 0.0, TWO_PI + 5e-5],  # q3 wraps
-        [math.pi, 0.0, 5e-5],         # |dq3| = 2e-6 > rho2: posture
-        [math.pi, 0.0, 2e-4],         # |q3| > rho1: posture
-        [math.pi, 0.0, 0.0],          # dq3 = 2 pi is a velocity, not an angle: posture
-    ])
-    dq = np.zeros_like(q)
-    dq[1, 2] = 5e-7
-    dq[2, 2] = -5e-7
-    dq[3, 2] = 2e-6
-    dq[5, 2] = TWO_PI
-    error = np.array([0.0, -90.0, -90.0, -90.0, -90.0, -90.0])
-    assert classify(q, dq, error, P).tolist() == [BALANCE, PUMPING, PUMPING, POSTURE, POSTURE,
-                                                  POSTURE]
+def test_pumping_condition_eq10() -> None:
+    q3 = np.array([5e-5, TWO_PI + 5e-5, 5e-5, 2e-4, 0.0])
+    dq3 = np.array([5e-7, -5e-7, 2e-6, 0.0, TWO_PI])
+    # |q3| <= rho1 and |dq3| <= rho2 (q3 wraps); |dq3| = 2e-6 > rho2; |q3| > rho1; dq3 = 2 pi
+    # is a velocity, not an angle
+    assert in_pumping_condition(q3, dq3, P).tolist() == [True, True, False, False, False]

@@ -16,6 +16,7 @@ from arm_controller.torque_limited import design, law
 from arm_controller.torque_limited import store as plans
 from arm_controller.torque_limited.collocation import collocate
 from arm_experiments import plan_cli
+from arm_experiments.options import torque_limits
 from arm_model import ArmModel
 
 LIMITS = (30.0, 40.0)
@@ -157,8 +158,10 @@ def test_plan_cli_lists_and_rejects_bad_limits(capsys: pytest.CaptureFixture[str
     with pytest.raises(ControllerError, match="--torque-limit"):
         args.func(args)
     model = ArmModel.from_preset("lai2011_table1")
-    assert plan_cli.parse_limits(None, model) == LIMITS
-    assert plan_cli.parse_limits(None, ArmModel.from_preset("lai2011_table2")) is None
+    # armctl plan's default: the preset's own limits (Table 2 sets none)
+    assert torque_limits(None, model, default="model_any", allow_inf=True) == LIMITS
+    assert torque_limits(None, ArmModel.from_preset("lai2011_table2"), default="model_any",
+                         allow_inf=True) is None
 
 
 def test_planner_acceptance_flies_the_shipped_plan_but_not_under_tiny_limits(

@@ -40,20 +40,25 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+from arm_tools.bag import BagReader
+from arm_tools.interfaces import typestore
+from arm_tools.topics import (
+    JOINT_STATE_TYPE,
+    JOINT_STATES,
+    ROBOT_DESCRIPTION,
+    STATUS,
+    STATUS_TYPE,
+    STRING_TYPE,
+)
 from numpy.typing import NDArray
 
-from .bag_io import JOINT_STATE_TYPE, JOINT_STATES, STATUS, STATUS_TYPE
+from .errors import AnimateError
+from .options import add_model_option, add_torque_limit_option, positive_values
 
-ROBOT_DESCRIPTION = "/robot_description"
-STRING_TYPE = "std_msgs/msg/String"
 TRAIL_S = 3.0                 # s of sim time of tip trail
 TIP_COLOR = "#ff0000"         # the only pure red in a frame (tests find the tip by it)
 _MODE_TEXT_COLORS = {"posture": "#3b6fb6", "pumping": "#c76a00", "balance": "#2e8b2e"}
 SUFFIXES = (".gif", ".mp4")
-
-
-class AnimateError(ValueError):
-    """Bad input for ``bag animate`` (armctl prints it and exits with code 2)."""
 
 
 @dataclass(frozen=True)
@@ -141,20 +146,17 @@ class BagScan:
 
 
 def scan_bag(bag: Path) -> BagScan:
-    from arm_tools.interfaces import typestore
-    from rosbags.rosbag2 import Reader
-
     store = typestore()
     t0 = t1 = None
     urdf = None
     names: list[str] = []
     peak = np.zeros(0)
-    with Reader(bag) as reader:
-        wanted = [c for c in reader.connections if c.topic in (JOINT_STATES, ROBOT_DESCRIPTION)]
-        if not any(c.topic == JOINT_STATES and c.msgcount for c in wanted):
+    with BagReader(bag) as reader:
+        joint_states = reader.topics().get(JOINT_STATES)
+        if joint_states is None or not joint_states.count:
             raise AnimateError(f"BAG {str(bag)!r} has no {JOINT_STATES} messages")
-        for conn, _, raw in reader.messages(connections=wanted):
-            if conn.topic == ROBOT_DESCRIPTION:
+        for topic, _, raw in reader.raw_messages([JOINT_STATES, ROBOT_DESCRIPTION]):
+            if topic == ROBOT_DESCRIPTION:
                 if urdf is None:
                     text: Any = store.deserialize_cdr(raw, STRING_TYPE)
                     urdf = str(text.data)
@@ -193,9 +195,6 @@ def sampled_states(bag: Path, scan: BagScan, order: Sequence[int], fps: float, s
                    ) -> Iterator[tuple[int, Sample, str]]:
     """(frame time, latest joint state at or before it, latest mode) for every frame, reading
     the bag once in order (constant memory)."""
-    from arm_tools.interfaces import typestore
-    from rosbags.rosbag2 import Reader
-
     store = typestore()
     n = frame_count(scan.t0_ns, scan.t1_ns, fps, speed)
     times = frame_times_ns(scan.t0_ns, n, fps, speed)
@@ -203,10 +202,9 @@ def sampled_states(bag: Path, scan: BagScan, order: Sequence[int], fps: float, s
     latest: Sample | None = None
     mode = ""
     idx = list(order)
-    with Reader(bag) as reader:
-        wanted = [c for c in reader.connections if c.topic in (JOINT_STATES, STATUS)]
-        for conn, _, raw in reader.messages(connections=wanted):
-            if conn.topic == STATUS:
+    with BagReader(bag) as reader:
+        for topic, _, raw in reader.raw_messages([JOINT_STATES, STATUS]):
+            if topic == STATUS:
                 status: Any = store.deserialize_cdr(raw, STATUS_TYPE)
                 mode = str(status.mode)
                 continue
@@ -451,20 +449,11 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
             "limits": limits, "duration_s": (scan.t1_ns - scan.t0_ns) * 1e-9}
 
 
-def _limits_arg(text: str | None) -> list[float] | None:
-    if not text:
-        return None
-    try:
-        return [float(v) for v in text.split(",")]
-    except ValueError as exc:
-        raise AnimateError(f"--torque-limit must be comma-separated numbers > 0, e.g. 30,40 "
-                           f"(got {text!r})") from exc
-
-
 def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     info = animate(Path(args.bag), out, fps=args.fps, speed=args.speed, model=args.model,
-                   torque_limits=_limits_arg(args.torque_limit), width_px=args.width)
+                   torque_limits=None if not args.torque_limit else
+                   positive_values(args.torque_limit), width_px=args.width)
     print(f"wrote {out} ({info['frames']} frames, {info['size'][0]}x{info['size'][1]} px, "
           f"{out.stat().st_size / 1e6:.2f} MB; geometry from the {info['geometry']})")
     return 0
@@ -479,11 +468,9 @@ def add_animate(verbs: Any) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (> 0; default 30)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="sim seconds per second of animation (> 0; default 1)")
-    p.add_argument("--model", default="lai2011_table1",
-                   help="model preset or YAML path, for the geometry when the bag has no "
-                   f"{ROBOT_DESCRIPTION} (default lai2011_table1)")
-    p.add_argument("--torque-limit", default=None, metavar="T1,T3",
-                   help="bar ranges per active joint (N m; default the URDF's or model's)")
+    add_model_option(p, f", for the geometry when the bag has no {ROBOT_DESCRIPTION}")
+    add_torque_limit_option(p, "bar ranges per active joint (N m; default the URDF's or "
+                            "model's)")
     p.add_argument("--width", type=int, default=480, help="frame width, px (64..4096; "
                    "default 480, the height is 1.2 times it)")
     p.set_defaults(func=_run)

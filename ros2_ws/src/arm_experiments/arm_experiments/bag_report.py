@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.regions import RegionParameters, in_balance_region, wrap
-from arm_model import ArmModel
+from arm_controller.regions import RegionParameters, in_balance_region
+from arm_model import ArmModel, wrap_angle
 
 from .bag_io import COMMANDS, JOINT_STATES, STATUS, BagData, read_bag
 
@@ -85,7 +85,7 @@ def summarize(data: BagData, model: ArmModel, torque_limits: Sequence[float] | N
     else:
         saturated = np.zeros(active.size)
         source = "none (no limits, no status flags)"
-    final_state = np.concatenate([wrap(final_q), final_dq])
+    final_state = np.concatenate([wrap_angle(final_q), final_dq])
     commands = data.commands
     return {
         "balanced": balanced,

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from arm_experiments.bag_report import HEADLINE
+from arm_experiments.options import add_model_option, add_torque_limit_option, torque_limits
 
 ANIMATION = "arm.gif"
 ANIMATION_WIDTH = 420      # px, as make demo and the README's GIF
@@ -30,14 +31,8 @@ def _report(args: argparse.Namespace) -> int:
     bag = Path(args.bag)
     if not (bag / "metadata.yaml").exists():
         raise FileNotFoundError(f"no rosbag2 bag at {str(bag)!r} (metadata.yaml missing)")
-    limits = None
-    if args.torque_limit:
-        try:
-            limits = [float(v) for v in args.torque_limit.split(",")]
-        except ValueError as exc:
-            raise ValueError(f"--torque-limit must be comma-separated numbers "
-                             f"(got {args.torque_limit!r})") from exc
     model = ArmModel.from_source(args.model)
+    limits = torque_limits(args.torque_limit, model)
     out = Path(args.out) if args.out else bag.parent / f"{bag.name}_report"
     if args.animate and not (args.animate_fps > 0):
         raise ValueError(f"--animate-fps must be > 0 (got {args.animate_fps})")
@@ -60,9 +55,8 @@ def add_report(verbs: Any) -> None:
     p = verbs.add_parser("report", help="metrics and plots (energy, angles, torques, mode "
                          "timeline) of a bag of the arm graph")
     p.add_argument("bag", help="bag directory")
-    p.add_argument("--model", default="lai2011_table1", help="model preset or YAML path")
-    p.add_argument("--torque-limit", default=None, metavar="T1,T3",
-                   help="plant limits, for the saturated fraction")
+    add_model_option(p)
+    add_torque_limit_option(p, "plant limits, for the saturated fraction")
     p.add_argument("--out", default=None, help="output directory (default BAG_report/)")
     p.add_argument("--animate", action="store_true",
                    help=f"also write {ANIMATION} (armctl bag animate) into the output directory")

@@ -6,7 +6,6 @@ Bad values raise ValueError subclasses naming the option (``armctl`` exits 2).
 from __future__ import annotations
 
 import argparse
-import math
 import shlex
 import sys
 from dataclasses import replace
@@ -15,25 +14,18 @@ from pathlib import Path
 from arm_model import ArmModel
 
 from .benchmark.categories import BenchmarkSpec
-from .episode import EpisodeError
-from .episode_cli import _floats, _key_values, check_controller_option
+from .chunk_runner import validate
+from .options import (
+    add_executor_options,
+    add_model_option,
+    add_set_option,
+    add_torque_limit_option,
+    controller_option,
+    key_values,
+    torque_limits,
+)
 
 SubParsers = argparse._SubParsersAction
-
-
-def _limits(model: ArmModel, text: str | None) -> tuple[float, ...] | None:
-    """--torque-limit T1,T3, or the preset's limits of the active joints (None if it has
-    none)."""
-    m = len(model.active_joints)
-    if text is None:
-        preset = model.torque_limits()[model.active_index]
-        return None if not all(math.isfinite(v) for v in preset) else tuple(
-            float(v) for v in preset)
-    limits = _floats(text, "--torque-limit")
-    if len(limits) != m or not all(v > 0 and math.isfinite(v) for v in limits):
-        raise EpisodeError(f"--torque-limit must be {m} positive numbers, one per active joint "
-                           f"{list(model.active_joints)} (got {text!r})")
-    return limits
 
 
 def _spec(args: argparse.Namespace) -> BenchmarkSpec:
@@ -50,12 +42,11 @@ def _command(argv0: str = "armctl") -> str:
 
 def _robustness(args: argparse.Namespace) -> int:
     from .benchmark.robustness import run_robustness, write_outputs
-    from .chunk_runner import validate
 
     model = ArmModel.from_source(args.model)
-    check_controller_option(args.controller)
-    params = _key_values(args.params, "--set", numeric=False)
-    limits = _limits(model, args.torque_limit)
+    controller_option(args.controller)
+    params = key_values(args.params, "--set", numeric=False)
+    limits = torque_limits(args.torque_limit, model, default="model")
     validate(args.executor, args.scheduler, args.workers)
     spec = _spec(args)
     result = run_robustness(model, args.controller, params, limits, spec, dt=args.dt,
@@ -75,10 +66,9 @@ def _robustness(args: argparse.Namespace) -> int:
 
 def _leaderboard(args: argparse.Namespace) -> int:
     from .benchmark.leaderboard import markdown, run_leaderboard
-    from .chunk_runner import validate
 
     model = ArmModel.from_source(args.model)
-    limits = _limits(model, args.torque_limit)
+    limits = torque_limits(args.torque_limit, model, default="model")
     validate(args.executor, args.scheduler, args.workers)
     spec = _spec(args)
     command = _command()
@@ -94,20 +84,14 @@ def _leaderboard(args: argparse.Namespace) -> int:
 
 
 def _add_shared(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", "--model", dest="model", default="lai2011_table1",
-                        help="model preset name or YAML path (default lai2011_table1)")
-    parser.add_argument("--torque-limit", default=None, metavar="T1,T3",
-                        help="saturation per active joint (N m; default the preset's limits)")
+    add_model_option(parser)
+    add_torque_limit_option(parser, "saturation per active joint (N m; default the preset's "
+                            "limits)")
     parser.add_argument("--quick", action="store_true",
                         help="small smoke-test version: 3 values per axis, 1 repetition, "
                         "3 perturbation runs, 12 s runs")
     parser.add_argument("--seed", type=int, default=None, help="benchmark seed (default 0)")
-    parser.add_argument("--executor", choices=("local", "dask"), default="local",
-                        help="where the chunks run (default local)")
-    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                        help="a running Dask scheduler (with --executor dask)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="LocalCluster worker processes (default one per core)")
+    add_executor_options(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -118,8 +102,7 @@ def register_benchmark(sub: SubParsers) -> None:
 
     robust = verbs.add_parser("robustness", help="six robustness categories for one controller")
     robust.add_argument("--controller", required=True, help="registered controller name")
-    robust.add_argument("--set", dest="params", action="append", metavar="KEY=VALUE",
-                        help="controller parameter (repeatable; values parsed as YAML)")
+    add_set_option(robust)
     robust.add_argument("--dt", type=float, default=1e-3, help="plant RK4 step, s")
     robust.add_argument("--control-dt", type=float, default=None,
                         help="controller period, a multiple of dt (default dt)")

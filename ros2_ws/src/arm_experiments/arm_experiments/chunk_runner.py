@@ -25,6 +25,8 @@ from collections.abc import Callable, Sequence
 from importlib.util import find_spec
 from typing import Any, TypeVar
 
+from .errors import ExecutorError
+
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -34,10 +36,6 @@ DASHBOARD_PORT = 8787
 SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
                      "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 _SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})$")
-
-
-class ExecutorError(ValueError):
-    """Bad executor, scheduler address or worker count (the message names the field)."""
 
 
 def validate(executor: str, scheduler: str | None = None, workers: int | None = None) -> None:

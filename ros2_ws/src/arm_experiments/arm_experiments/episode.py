@@ -43,17 +43,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.errors import ControllerError
 from arm_controller.interface import Array, Controller, Transition
 from arm_model import ArmModel, fast3, rk4_step
 
 from .bag_io import StatusRecord, write_bag
+from .errors import EpisodeError
 
 _DIVERGED = 1e6     # |angle| or |velocity| beyond this: the integration has blown up
-
-
-class EpisodeError(ControllerError):
-    """Bad episode or plant option (the message names it and its range)."""
 
 
 @dataclass(frozen=True)

@@ -12,63 +12,38 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any
 
-import yaml
-from arm_controller.errors import ControllerError
-from arm_controller.registry import controller_class, make_controller
+from arm_controller.registry import make_controller
 from arm_model import ArmModel
 
-from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
+from .episode import EpisodeConfig, PlantOptions, run_episode, x0_from_text
+from .options import (
+    add_executor_options,
+    add_model_option,
+    add_set_option,
+    add_torque_limit_option,
+    controller_option,
+    key_values,
+    torque_limits,
+)
 
 SubParsers = argparse._SubParsersAction
 
-def _floats(text: str, option: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError as exc:
-        raise EpisodeError(f"{option} must be comma-separated numbers (got {text!r})") from exc
-    return values
-
-
-def _key_values(items: list[str] | None, option: str, numeric: bool) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise EpisodeError(f"{option} takes KEY=VALUE (got {item!r})")
-        if numeric:
-            try:
-                out[key] = float(value)
-            except ValueError as exc:
-                raise EpisodeError(f"{option} {key}: value must be a number (got {value!r})"
-                                   ) from exc
-        else:
-            try:
-                out[key] = yaml.safe_load(value)
-            except yaml.YAMLError as exc:
-                raise EpisodeError(f"{option} {key}: cannot parse {value!r}") from exc
-    return out
-
-
 def add_common_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", "--model", dest="model", default="lai2011_table1",
-                        help="model preset name or YAML path (default lai2011_table1)")
+    add_model_option(parser)
     parser.add_argument("--controller", default="lai2011",
                         help="controller name: lai2011, torque_limited or one an installed "
                         "package declares (entry points arm_controller.controllers; "
                         "default lai2011)")
-    parser.add_argument("--set", dest="params", action="append", metavar="KEY=VALUE",
-                        help="controller parameter (repeatable; values parsed as YAML)")
+    add_set_option(parser)
     parser.add_argument("--duration", type=float, default=100.0, help="s (default 100)")
     parser.add_argument("--dt", type=float, default=1e-3, help="plant RK4 step, s (default 1e-3)")
     parser.add_argument("--control-dt", type=float, default=None,
                         help="controller period, a multiple of dt (default dt)")
-    parser.add_argument("--torque-limit", default=None, metavar="T1,T3",
-                        help="saturation per active joint (N m), applied by the plant and "
-                        "given to the controller")
+    add_torque_limit_option(parser, "saturation per active joint (N m), applied by the plant "
+                            "and given to the controller")
     parser.add_argument("--plant-scale", type=float, default=1.0,
                         help="multiply every mass and inertia of the simulated plant")
     parser.add_argument("--plant-set", action="append", metavar="KEY=VALUE",
@@ -81,28 +56,15 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory")
 
 
-def check_controller_option(name: str) -> None:
-    """``--controller NAME`` names a built-in, registered or installed (entry point) controller."""
-    try:
-        controller_class(name)
-    except ControllerError as exc:
-        raise ControllerError(f"--controller: {exc}") from exc
-
-
 def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
                                                     tuple[float, ...] | None, PlantOptions]:
     model = ArmModel.from_source(args.model)
-    check_controller_option(args.controller)
-    params = _key_values(args.params, "--set", numeric=False)
-    limits = None if args.torque_limit is None else _floats(args.torque_limit, "--torque-limit")
-    if limits is not None and (len(limits) != len(model.active_joints)
-                               or not all(v > 0 and math.isfinite(v) for v in limits)):
-        raise EpisodeError(f"--torque-limit must be {len(model.active_joints)} positive numbers, "
-                           f"one per active joint {list(model.active_joints)} "
-                           f"(got {args.torque_limit!r})")
+    controller_option(args.controller)
+    params = key_values(args.params, "--set", numeric=False)
+    limits = torque_limits(args.torque_limit, model)
     plant = PlantOptions(
         scale=args.plant_scale,
-        settings=tuple(_key_values(args.plant_set, "--plant-set", numeric=True).items()),
+        settings=tuple(key_values(args.plant_set, "--plant-set", numeric=True).items()),
         torque_limits=limits, noise_position=args.noise_position,
         noise_velocity=args.noise_velocity, seed=args.seed, delay_steps=args.delay_steps)
     plant.validate(len(model.active_joints))
@@ -147,17 +109,6 @@ def _sweep(args: argparse.Namespace) -> int:
                   args.out, chunk=args.chunk, progress=not args.no_progress,
                   executor=args.executor, scheduler=args.scheduler, workers=args.workers)
     return 0
-
-
-def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """``--executor``, ``--scheduler``, ``--workers`` (arm_experiments.chunk_runner)."""
-    parser.add_argument("--executor", default="local",
-                        help="local (this process) or dask (a LocalCluster on this machine's "
-                        "cores bound to 127.0.0.1, or --scheduler's cluster); default local")
-    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
-                        help="a running Dask scheduler (with --executor dask)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="LocalCluster worker processes (default one per core)")
 
 
 def register_sweep(sub: SubParsers) -> None:

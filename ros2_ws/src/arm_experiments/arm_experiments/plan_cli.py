@@ -14,51 +14,23 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 from typing import Any
 
-import numpy as np
-import yaml
-from arm_controller.errors import ControllerError
 from arm_controller.interface import checked_limits
 from arm_controller.torque_limited import TorqueLimitedController, law_plan_for
 from arm_controller.torque_limited import store as plans
 from arm_model import ArmModel
 
+from .options import (
+    add_model_option,
+    add_set_option,
+    add_torque_limit_option,
+    key_values,
+    torque_limits,
+)
+
 SubParsers = argparse._SubParsersAction
-
-
-def preset_limits(model: ArmModel) -> tuple[float, ...] | None:
-    """The preset's own torque limits on the active joints (None if it sets none)."""
-    limits = model.torque_limits()[list(model.active_index)]
-    return None if not np.any(np.isfinite(limits)) else tuple(float(v) for v in limits)
-
-
-def parse_limits(text: str | None, model: ArmModel) -> tuple[float, ...] | None:
-    """``--torque-limit T1,T3`` (positive numbers, one per active joint; ``inf`` = none)."""
-    if text is None:
-        return preset_limits(model)
-    m = len(model.active_joints)
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError as exc:
-        raise ControllerError(f"--torque-limit must be {m} comma-separated numbers "
-                              f"(got {text!r})") from exc
-    if len(values) != m or not all(v > 0 and not math.isnan(v) for v in values):
-        raise ControllerError(f"--torque-limit must be {m} positive numbers, one per active "
-                              f"joint {list(model.active_joints)} (got {text!r})")
-    return values
-
-
-def _params(items: list[str] | None) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ControllerError(f"--set takes KEY=VALUE (got {item!r})")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def build(model: ArmModel, limits: tuple[float, ...] | None, params: dict[str, Any],
@@ -80,8 +52,8 @@ def _run(args: argparse.Namespace) -> int:
             print(json.dumps(row))
         return 0
     model = ArmModel.from_source(args.model)
-    limits = parse_limits(args.torque_limit, model)
-    row = build(model, limits, _params(args.params), force=args.force)
+    limits = torque_limits(args.torque_limit, model, default="model_any", allow_inf=True)
+    row = build(model, limits, key_values(args.params, "--set", numeric=False), force=args.force)
     if args.ship:
         target = plans.SHIPPED_DIR / f"plan-{row['key']}.npz"
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -95,12 +67,10 @@ def _run(args: argparse.Namespace) -> int:
 def register_plan(sub: SubParsers) -> None:
     parser = sub.add_parser("plan", help="build and cache a torque_limited swing-up plan, or "
                             "--list the stored ones")
-    parser.add_argument("--preset", "--model", dest="model", default="lai2011_table1",
-                        help="model preset name or YAML path (default lai2011_table1)")
-    parser.add_argument("--torque-limit", default=None, metavar="T1,T3",
-                        help="limits per active joint (N m; default the preset's own)")
-    parser.add_argument("--set", dest="params", action="append", metavar="KEY=VALUE",
-                        help="torque_limited parameter (repeatable; values parsed as YAML)")
+    add_model_option(parser)
+    add_torque_limit_option(parser, "limits per active joint (N m, inf: none; default the "
+                            "preset's own)")
+    add_set_option(parser, "torque_limited")
     parser.add_argument("--list", action="store_true", help="list shipped and cached plans")
     parser.add_argument("--force", action="store_true",
                         help="re-plan even if a cached plan exists")

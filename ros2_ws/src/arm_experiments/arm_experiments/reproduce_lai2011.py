@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 from arm_controller.lai2011 import Lai2011Controller
-from arm_controller.regions import absolute_angle_distances, wrap
+from arm_controller.regions import absolute_angle_distances
 from arm_controller.registry import make_controller
-from arm_model import ArmModel
+from arm_model import ArmModel, wrap_angle
 
 from .bag_io import read_bag
 from .bag_report import plot_bag
@@ -159,7 +159,7 @@ def _balance_phase(t: np.ndarray, q: np.ndarray, dq: np.ndarray, effort: np.ndar
     after = t >= entered - 1e-9
     first = int(np.argmax(after))
     x = np.concatenate([q, dq], axis=1)
-    x[:, :3] = wrap(x[:, :3])
+    x[:, :3] = wrap_angle(x[:, :3])
     outside = np.flatnonzero(np.max(np.abs(x), axis=1) >= SETTLED)
     settled: float | None = None
     if balanced and (outside.size == 0 or outside[-1] + 1 < t.size):

@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 from arm_controller.interface import Array, BatchLaw, LoopBatchLaw
-from arm_controller.regions import RegionParameters, in_balance_region, wrap
+from arm_controller.regions import RegionParameters, in_balance_region
 from arm_controller.registry import make_batch_law
-from arm_model import ArmModel, fast3, rk4_step
+from arm_model import ArmModel, fast3, rk4_step, wrap_angle
 from numpy.typing import NDArray
 
 from .episode import (
@@ -364,7 +364,7 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         first_pumping=law.entered_first.get("pumping", nan).copy(),
         peak_effort=peak, saturated_fraction=saturated / (steps + 1),
         integral_tau_squared=integral,
-        final_state=np.concatenate([wrap(q), dq], axis=1), final_energy_error=err,
+        final_state=np.concatenate([wrap_angle(q), dq], axis=1), final_energy_error=err,
         final_mode=names, diverged=diverged, transition_count=law.transition_count.copy(),
         vectorized=not isinstance(law, LoopBatchLaw), wall_time=wall,
         held_balanced=held & balanced, swingup_time=swingup, energy=energy,

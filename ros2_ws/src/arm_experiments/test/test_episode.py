@@ -170,8 +170,9 @@ def test_episode_config_validation() -> None:
 def test_bag_report_reads_bags_with_other_layouts(tmp_path: Path) -> None:
     """A bag as another recorder might write it (frame_id set, 2 active commands, no status):
     the byte templates do not match, so the generic deserializer path is used."""
-    from arm_experiments.bag_io import command_message, joint_state_message, read_bag
+    from arm_experiments.bag_io import read_bag
     from arm_experiments.bag_report import summarize
+    from arm_tools.wire import command_message, joint_state_message
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     store = typestore()

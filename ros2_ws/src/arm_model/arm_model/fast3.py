@@ -437,11 +437,6 @@ def rollout(co: Coefficients3, x: Array, tau: Array, dt: float, steps: int = 1,
     return traj if trajectory else out
 
 
-def rk4_step_batch(co: Coefficients3, x: np.ndarray, tau: np.ndarray, dt: float) -> np.ndarray:
-    """RK4 step with ZOH for a batch: x (B, 6), tau (B, 3) full torques -> (B, 6)."""
-    return rollout(co, x, tau, dt, 1)
-
-
 State = tuple[float, float, float, float, float, float]
 
 

@@ -14,7 +14,7 @@ def test_rk4_and_lai_terms_match_arm_model() -> None:
     tau = rng.normal(size=(20, 3)) * 20
     tau[:, 1] = 0.0
     reference = rk4_step(model, x, tau, 1e-3)
-    batch = fast3.rk4_step_batch(co, x, tau, 1e-3)
+    batch = fast3.rollout(co, x, tau, 1e-3, 1)
     step = fast3.make_rk4(co)
     scalar = np.array([step(*x[i], *tau[i], 1e-3) for i in range(20)])
     np.testing.assert_allclose(batch, reference, rtol=1e-12, atol=1e-12)

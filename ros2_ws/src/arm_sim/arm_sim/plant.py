@@ -24,15 +24,9 @@ import numpy as np
 from arm_model import ArmModel, rk4_step
 from arm_model.fast3 import Chain3
 
+from arm_sim.errors import CommandError, SimError
+
 _DIVERGED = 1e6  # |angle| or |velocity| beyond this: the integration has blown up
-
-
-class SimError(ValueError):
-    """A bad simulator setting or service request (the message names the field and range)."""
-
-
-class CommandError(SimError):
-    """A malformed effort command (wrong length, NaN or inf): rejected, never integrated."""
 
 
 def _finite_floats(values: Sequence[float], name: str) -> tuple[float, ...]:

@@ -30,6 +30,7 @@ import arm_tools.node_main  # noqa: F401 - first: quiet signals during the impor
 from arm_interfaces.srv import SetState
 from arm_model import ArmModel
 from arm_tools.node_main import run_node
+from arm_tools.topics import CLOCK, COMMANDS, JOINT_STATES
 from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -50,7 +51,6 @@ from arm_sim.plant import (
     config_from_parameters,
 )
 
-COMMANDS = "/effort_controller/commands"
 HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
 
 # name: (default, description). Numbers are dynamically typed so `rate_hz:=1000` (an int)
@@ -129,8 +129,8 @@ class SimNode(Node):
         # reader is re-sent only after the next heartbeat (up to ~3 s), so the history must
         # still hold it then (a hole of 40 states in a bag was seen with depth 1000).
         deep = QoSProfile(depth=HISTORY_DEPTH)
-        self.joint_pub = self.create_publisher(JointState, "/joint_states", deep)
-        self.clock_pub = (self.create_publisher(Clock, "/clock", deep)
+        self.joint_pub = self.create_publisher(JointState, JOINT_STATES, deep)
+        self.clock_pub = (self.create_publisher(Clock, CLOCK, deep)
                           if self.sim_stamps else None)
         self.energy_pub = self.create_publisher(Float64MultiArray, "~/energy", 10)
         # forward_command_controller subscribes with SystemDefaultsQoS (reliable, keep last 1).
