@@ -14,6 +14,7 @@ setup(
             "arm_model/preset_data/lai2011_table1.yaml",
             "arm_model/preset_data/lai2011_table2.yaml",
             "arm_model/preset_data/chen2007_table1.yaml",
+            "arm_model/preset_data/lai2011_table1_flexible3.yaml",
         ]),
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
