@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import replace
@@ -18,7 +19,7 @@ from arm_model.flexible import (
     uniform_flexible_arm,
 )
 from numpy.typing import NDArray
-from scipy.integrate import simpson
+from scipy.integrate import quad, simpson
 
 Array = NDArray[np.float64]
 RNG = np.random.default_rng(20070391)
@@ -162,17 +163,50 @@ def test_chen_table1_boundary_follows_passive_joint_and_frequencies() -> None:
                                rtol=1e-12)
 
 
-def test_locked_frequencies_recover_the_exact_beam_frequencies() -> None:
+def beam_formula(beta_l: float, flexural_rigidity: float = YOUNG * AREA,
+                 density: float = RHO, length: float = LENGTH) -> float:
+    """(beta L)^2 sqrt(EI / (rho A L^4)) in rad/s, written out independently of arm_model."""
+    return beta_l**2 * math.sqrt(flexural_rigidity / (density * length**4))
+
+
+def test_locking_holds_the_encoder_angles_and_gives_the_beam_formulas() -> None:
+    """Issue 19 "Locking": the clamped and the pinned cases give the beam formulas with
+    beta L = 1.875104 (clamped-free) and 3.926602 (pinned-free, first flexible mode)."""
     q = RNG.uniform(-math.pi, math.pi, (6, 3))
-    # Joint 3 active, all joints locked: link 3 is a cantilever and its mode is exact.
-    cantilever = FlexibleArmModel(chen(modes=2, passive=(2,)))
-    np.testing.assert_allclose(cantilever.vibration_frequencies(q, locked="all"),
-                               np.broadcast_to(cantilever.natural_frequencies(), (6, 2)),
-                               rtol=1e-9)
-    # Joint 3 passive, joints 1 and 2 locked: link 3 swings on a fixed pin.
-    pinned = FlexibleArmModel(chen(modes=2, passive=(3,)))
-    np.testing.assert_allclose(pinned.vibration_frequencies(q, locked="active"),
-                               np.broadcast_to(pinned.natural_frequencies(), (6, 2)), rtol=1e-9)
+    clamped_value = beam_formula(1.875104)
+    pinned_value = beam_formula(3.926602)
+    # Joint 3 active (link 3 clamped-free), every joint locked: a cantilever on a fixed clamp.
+    cantilever = FlexibleArmModel(chen(passive=(2,)))
+    np.testing.assert_allclose(cantilever.vibration_frequencies(q, locked="all")[:, 0],
+                               clamped_value, rtol=1e-6)
+    # Joint 3 passive (pinned-free), joints 1 and 2 locked: link 3 swings on a fixed pin.
+    pinned = FlexibleArmModel(chen(passive=(3,)))
+    np.testing.assert_allclose(pinned.vibration_frequencies(q, locked="active")[:, 0],
+                               pinned_value, rtol=1e-6)
+    # Joint 3 passive and locked too: the encoder holds the root tangent, so the beam is
+    # clamped. One pinned-free shape with its root slope cancelled by q3 is the Rayleigh-Ritz
+    # trial function phi(x) - phi'(0) x: its quotient, written out with the textbook shape.
+    z = PINNED_FREE[0]
+    shape = textbook_shape("pinned-free", z, LENGTH)
+
+    def curvature(x: float) -> float:
+        g = math.sin(z) / math.sinh(z)
+        u = z * x / LENGTH
+        return (z / LENGTH) ** 2 * (-math.sin(u) + g * math.sinh(u)) / (2 * math.sin(z))
+
+    slope0 = float(shape(np.array(0.0), 1))
+    stiffness = YOUNG * AREA * quad(lambda x: curvature(x) ** 2, 0.0, LENGTH)[0]
+    mass = RHO * quad(lambda x: (float(shape(np.array(x), 0)) - slope0 * x) ** 2, 0.0,
+                      LENGTH)[0]
+    held = pinned.vibration_frequencies(q, locked="all")[:, 0]
+    np.testing.assert_allclose(held, math.sqrt(stiffness / mass), rtol=1e-9)
+    assert held[0] == pytest.approx(27.226, abs=1e-3)
+    assert abs(held[0] - pinned_value) > 60.0        # the old answer (89.15) held q3, not alpha3
+    # More pinned-free shapes converge to the clamped value from above (Rayleigh-Ritz).
+    values = [float(FlexibleArmModel(chen(modes=k, passive=(3,))).vibration_frequencies(
+        q[0], locked="all")[0]) for k in (1, 2, 3, 5, 10)]
+    assert all(a > b > clamped_value for a, b in itertools.pairwise(values))
+    assert values[-1] < 1.05 * clamped_value
     # Releasing constraints lowers the effective modal mass, so frequencies only rise.
     for model in (cantilever, pinned):
         locked = model.vibration_frequencies(q, locked="all")
@@ -181,6 +215,49 @@ def test_locked_frequencies_recover_the_exact_beam_frequencies() -> None:
         assert np.all(partial >= locked * (1 - 1e-12))
         assert np.all(free >= partial * (1 - 1e-12))
         assert np.all(free[:, 0] > locked[:, 0] * 1.001)
+
+
+def test_locking_does_not_depend_on_the_joint_reference() -> None:
+    # "tip" and "axis" are two coordinate choices for the same arm: the physical constraint
+    # "encoder angle held" gives the same frequencies (holding q_j did not, under "axis").
+    params = all_flexible(chen(), modes=2)
+    tip = FlexibleArmModel(params, joint_reference="tip")
+    axis = FlexibleArmModel(params, joint_reference="axis")
+    q = RNG.uniform(-3, 3, (8, 3))
+    for locked in ("all", "active", "none"):
+        np.testing.assert_allclose(axis.vibration_frequencies(q, locked=locked),
+                                   tip.vibration_frequencies(q, locked=locked), rtol=1e-10)
+
+
+def test_encoder_angles_read_the_tangents_at_each_joint() -> None:
+    # Pinned-free link 3 (joint 3 passive): alpha3 = q3 + phi'(0) delta, with the textbook
+    # tip-normalized shape (sin u + g sinh u) / (2 sin z): phi'(0) = (z / l)(1 + g) / (2 sin z).
+    model = FlexibleArmModel(chen())
+    z = PINNED_FREE[0]
+    slope0 = (z / LENGTH) * (1 + math.sin(z) / math.sinh(z)) / (2 * math.sin(z))
+    q = np.array([0.3, -1.1, 0.7, 2e-3])
+    np.testing.assert_allclose(model.encoder_angles(q), [0.3, -1.1, 0.7 + slope0 * 2e-3],
+                               rtol=1e-13)
+    np.testing.assert_allclose(model.encoder_matrix() @ q, model.encoder_angles(q), rtol=1e-15)
+    np.testing.assert_allclose(model.joint_coordinates(model.encoder_angles(q), q[3:]), q[:3],
+                               rtol=1e-14)
+    # Clamped roots: the encoders of active joints read q_j (tip convention).
+    clamped = FlexibleArmModel(chen(passive=(2,)))
+    np.testing.assert_array_equal(clamped.encoder_angles(q), q[:3])
+    # Against the geometry of the bent centre lines (atan2 of the tangents), for both
+    # references and a flexible link followed by others: equal to the slope^3 of the
+    # small-slope kinematics (atan(w') = w' - w'^3 / 3).
+    for reference in ("tip", "axis"):
+        params = all_flexible(chen(), modes=2)
+        arm = FlexibleArmModel(params, joint_reference=reference)
+        state = np.concatenate([RNG.uniform(-2, 2, 3), RNG.normal(scale=2e-4, size=6)])
+        measured = geometric_joint_angles(params, arm.boundary, state, reference)
+        gap = np.angle(np.exp(1j * (arm.encoder_angles(state) - measured)))   # mod 2 pi
+        np.testing.assert_allclose(gap, 0.0, atol=1e-7)   # slopes ~ 3e-3: slope^3 / 3 ~ 1e-8
+    with pytest.raises(StateError, match="q_f must be finite"):
+        model.joint_coordinates([0.0, 0.0, 0.0], [np.nan])
+    with pytest.raises(StateError, match=r"alpha must be finite with shape \(\.\.\., 3\)"):
+        model.joint_coordinates([0.0, 0.0], [0.0])
 
 
 def test_stiffness_is_omega_squared_times_modal_mass() -> None:
@@ -324,6 +401,26 @@ def test_point_position_tip_deflection_and_rigid_pose() -> None:
     assert abs(np.dot(shift, [-np.sin(phi[2]), np.cos(phi[2])])) < 1e-15   # normal to link 3
 
 
+def geometric_joint_angles(params: ArmParameters, boundaries: Mapping[int, str], q: Array,
+                           reference: str) -> Array:
+    """Angle between the tip tangent of link j-1 (or the base's upward vertical) and the root
+    tangent of link j, measured on the deflected centre lines (second-order one-sided
+    differences over dx = l / 20000, atan2 of the tangent vectors: no small-slope
+    approximation)."""
+    links = brute_force_points(params, boundaries, q.astype(complex), reference, 20001)
+    tangents = []
+    for _x, points, _theta in links:
+        p = points.real
+        root = -3 * p[:, 0] + 4 * p[:, 1] - p[:, 2]
+        tip = 3 * p[:, -1] - 4 * p[:, -2] + p[:, -3]
+        tangents.append((math.atan2(-root[0], root[1]), math.atan2(-tip[0], tip[1])))
+    out, previous = [], 0.0
+    for root_angle, tip_angle in tangents:
+        out.append(root_angle - previous)
+        previous = tip_angle
+    return np.array(out)
+
+
 @pytest.mark.parametrize("reference", ["tip", "axis"])
 @pytest.mark.parametrize("passive", [(1,), (2,), (3,)])
 def test_torque_map_is_the_virtual_work_of_the_joint_torques(reference: JointReference,
@@ -332,20 +429,7 @@ def test_torque_map_is_the_virtual_work_of_the_joint_torques(reference: JointRef
     model = FlexibleArmModel(params, joint_reference=reference)
 
     def relative_angles(q: Array) -> Array:
-        # Angle between the tip tangent of link j-1 (or the base axis) and the root tangent of
-        # link j, measured on the deflected centre lines by second-order differences in x.
-        links = brute_force_points(params, model.boundary, q.astype(complex), reference, 20001)
-        tangents = []
-        for _x, points, _theta in links:
-            p = points.real
-            root = -3 * p[:, 0] + 4 * p[:, 1] - p[:, 2]
-            tip = 3 * p[:, -1] - 4 * p[:, -2] + p[:, -3]
-            tangents.append((math.atan2(-root[0], root[1]), math.atan2(-tip[0], tip[1])))
-        out, previous = [], 0.0
-        for root_angle, tip_angle in tangents:
-            out.append(root_angle - previous)
-            previous = tip_angle
-        return np.array(out)
+        return geometric_joint_angles(params, model.boundary, q, reference)
 
     q0 = np.concatenate([RNG.uniform(-2, 2, 3), np.zeros(model.n_flexible)])
     h = 1e-5     # balances the O(h^2) truncation and the roundoff of differencing points
@@ -460,9 +544,145 @@ def test_forward_dynamics_validation() -> None:
         model.forward_dynamics(np.zeros(4), np.zeros(4), [0.1, 0.0, 0.2])
     with pytest.raises(StateError, match=r"tau must be finite with shape \(\.\.\., 3\)"):
         model.forward_dynamics(np.zeros(4), np.zeros(4), [0.1, 0.0])
-    with pytest.raises(ParameterError, match="gravity must be 0"):
-        FlexibleArmModel(chen().with_changes(gravity=9.8)).forward_dynamics(
-            np.zeros(4), np.zeros(4), np.zeros(3))
+    for bad, field in ((-0.1, r"modal_damping\[0\]"), (math.nan, r"modal_damping\[0\]"),
+                       ([0.0, math.inf], r"modal_damping\[1\]"), ([0.1], "2 entries"),
+                       ("0.1", "a number or a list"), (True, "a number or a list")):
+        with pytest.raises(ParameterError, match=field):
+            FlexibleArmModel(chen(modes=2), modal_damping=cast(Any, bad))
+
+
+# -- gravity, damping, linearization -------------------------------------------------------------
+def lai_flexible3() -> ArmParameters:
+    return load_preset("lai2011_table1_flexible3")
+
+
+def brute_force_gravity(params: ArmParameters, boundaries: Mapping[int, str], q: Array,
+                        reference: str = "tip") -> float:
+    """g sum int rho y dx over the sampled deflected centre lines (rigid links: m y_c)."""
+    total = 0.0
+    for link, (x, points, _theta) in zip(params.links, brute_force_points(
+            params, boundaries, q.astype(complex), reference), strict=True):
+        y = points.real[1]
+        if link.flexible is not None:
+            total += link.flexible.linear_density * simpson(y, x=x)
+        else:
+            total += link.mass * (y[0] + (y[-1] - y[0]) * link.com / link.length)
+    return params.gravity * total
+
+
+def test_gravity_potential_of_the_distributed_masses() -> None:
+    params = lai_flexible3()
+    model = FlexibleArmModel(params)
+    assert model.boundary == {3: "clamped-free"}
+    rigid = ArmModel(model.rigid_equivalent())
+    for _ in range(4):
+        qr = RNG.uniform(-math.pi, math.pi, 3)
+        # q_f = 0: the rigid potential of the uniform-beam equivalent (Lai 2011 eq. (3)).
+        assert float(model.potential_energy(np.r_[qr, 0.0])) == pytest.approx(
+            float(rigid.potential_energy(qr)), rel=1e-12, abs=1e-12)
+        # Only the last link is flexible: V_g is linear in q_f and exact for the kinematics.
+        state = np.r_[qr, 0.03]
+        assert float(model.potential_energy(state)) == pytest.approx(
+            brute_force_gravity(params, model.boundary, state), rel=1e-9, abs=1e-9)
+    # A flexible link followed by others: the tilt of the downstream links is kept to first
+    # order, so the gap to the exact potential of the kinematics is O(q_f^2).
+    section5 = all_flexible(chen(), modes=1).with_changes(gravity=9.8)
+    arm = FlexibleArmModel(section5)
+    qr = np.array([0.4, -0.9, 1.3])
+    direction = np.array([1.0, -0.7, 0.5])
+    gaps = []
+    for scale in (4e-3, 2e-3):
+        state = np.r_[qr, scale * direction]
+        gaps.append(float(arm.potential_energy(state))
+                    - brute_force_gravity(section5, arm.boundary, state))
+    assert abs(gaps[0]) > 1e-7
+    assert gaps[0] / gaps[1] == pytest.approx(4.0, rel=0.02)
+
+
+def test_gravity_force_and_hessian_are_derivatives_of_the_potential() -> None:
+    arm = FlexibleArmModel(all_flexible(chen(), modes=2).with_changes(gravity=9.8))
+    q = np.concatenate([RNG.uniform(-3, 3, 3), RNG.normal(scale=0.01, size=6)])
+    h = 1e-6
+    eye = np.eye(arm.n_coordinates)
+    grad = np.array([(arm.potential_energy(q + h * e) - arm.potential_energy(q - h * e))
+                     / (2 * h) for e in eye])
+    np.testing.assert_allclose(arm.gravity_force(q), grad, rtol=1e-7, atol=1e-8)
+    hess = np.array([(arm.gravity_force(q + h * e) - arm.gravity_force(q - h * e)) / (2 * h)
+                     for e in eye])
+    np.testing.assert_allclose(arm.gravity_hessian(q), hess, rtol=1e-7, atol=1e-7)
+    np.testing.assert_allclose(arm.gravity_hessian(q)[3:, 3:], 0.0, atol=0)
+
+
+def test_energy_with_gravity_is_conserved_by_the_free_dynamics() -> None:
+    from scipy.integrate import solve_ivp
+
+    for params in (lai_flexible3(), all_flexible(chen(passive=(2,)), modes=1).with_changes(
+            gravity=9.8)):
+        model = FlexibleArmModel(params)
+        nq = model.n_coordinates
+        q = np.concatenate([RNG.uniform(-2, 2, 3), RNG.normal(scale=0.01, size=model.n_flexible)])
+        dq = RNG.normal(size=nq) * np.r_[np.ones(3), 0.1 * np.ones(model.n_flexible)]
+
+        def rhs(_t: float, x: Array, model: FlexibleArmModel = model, nq: int = nq) -> Array:
+            return np.concatenate([x[nq:], model.forward_dynamics(x[:nq], x[nq:],
+                                                                  np.zeros(3))])
+
+        sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q, dq]), method="DOP853",
+                        rtol=1e-11, atol=1e-12)
+        energy = model.energy(sol.y[:nq].T, sol.y[nq:].T)
+        swing = np.ptp(model.potential_energy(sol.y[:nq].T))
+        assert swing > 1.0                 # gravity really exchanges energy with the motion
+        assert np.max(np.abs(energy - energy[0])) < 1e-8 * swing
+
+
+def test_modal_damping_dissipates_at_the_documented_rate() -> None:
+    # Link 3 clamped-free (joint 3 active): c = 2 zeta omega m_k with the beam formula and the
+    # tip-normalized cantilever modal mass m / 4, written out here.
+    zeta = 0.03
+    params = chen(passive=(2,)).with_changes(friction=(0.01, 0.0, 0.02))
+    model = FlexibleArmModel(params, modal_damping=zeta)
+    expected = 2 * zeta * beam_formula(1.875104068711961) * (0.1 / 4)
+    np.testing.assert_allclose(model.damping_coefficients, [expected], rtol=1e-9)
+    q = np.concatenate([RNG.uniform(-2, 2, 3), [0.004]])
+    dq = RNG.normal(size=4)
+    tau = np.array([0.3, 0.0, -0.2])
+    ddq = model.forward_dynamics(q, dq, tau)
+    h = 1e-6
+    de = (model.energy(q + h * dq, dq + h * ddq) - model.energy(q - h * dq, dq - h * ddq)) / (2 * h)
+    # dE/dt = tau . d(alpha)/dt - friction dq_r^2 - c ddelta^2.
+    power = (tau @ model.encoder_angles(dq) - 0.01 * dq[0] ** 2 - 0.02 * dq[2] ** 2
+             - expected * dq[3] ** 2)
+    assert float(de) == pytest.approx(float(power), rel=1e-6)
+    assert model.with_modal_damping(0.0).damping_coefficients[0] == 0.0
+    assert model.with_passive([3]).modal_damping == (zeta,)
+
+
+def test_linearization_matches_the_dynamics() -> None:
+    model = FlexibleArmModel(all_flexible(chen(), modes=1).with_changes(gravity=9.8),
+                             modal_damping=0.02)
+    nq = model.n_coordinates
+    q0 = np.concatenate([RNG.uniform(-2, 2, 3), RNG.normal(scale=0.01, size=3)])
+    tau = np.array([0.5, -0.2, 0.0])
+    a, b = model.linearize(q0, tau)
+    h = 1e-6
+    columns = []
+    for e in np.eye(2 * nq):
+        plus = model.forward_dynamics(q0 + h * e[:nq], h * e[nq:], tau)
+        minus = model.forward_dynamics(q0 - h * e[:nq], -h * e[nq:], tau)
+        columns.append((plus - minus) / (2 * h))
+    np.testing.assert_allclose(a[nq:], np.array(columns).T, rtol=1e-6, atol=1e-5)
+    np.testing.assert_array_equal(a[:nq, nq:], np.eye(nq))
+    du = np.zeros(3)
+    du[model.active_index] = 1e-3
+    step = (model.forward_dynamics(q0, np.zeros(nq), tau + du)
+            - model.forward_dynamics(q0, np.zeros(nq), tau)) / 1e-3
+    np.testing.assert_allclose(b[nq:].sum(axis=1), step, rtol=1e-8, atol=1e-8)
+    # Horizontal, undamped: the nonzero eigenvalues of A are +-i times the "none" frequencies.
+    horizontal = FlexibleArmModel(chen(modes=2))
+    qr = np.array([0.0, 0.8, 1.9])
+    eig = np.linalg.eigvals(horizontal.linearize(qr)[0])
+    omega = np.sort(np.abs(eig.imag[eig.imag > 1.0]))
+    np.testing.assert_allclose(omega, horizontal.vibration_frequencies(qr), rtol=1e-9)
 
 
 # -- validation ----------------------------------------------------------------------------------
