@@ -31,21 +31,24 @@ arg R(i y) = y - y^5 / 120 + O(y^7): RK4 is stable on the imaginary axis up to y
 = 2.83 and there loses energy at the rate omega^6 h^5 / 72 per second, with a relative
 frequency error y^4 / 120. Measured per period of the mode (``_rk4_mode_errors``, tested):
 
-    y = omega h   energy lost per period   frequency error   energy lost per second at 91 rad/s
-    0.03          6.9e-10                  6.8e-9            1.0e-8
+    y = omega h   energy lost per period   frequency error   energy lost per s at 91 rad/s
+    0.036         5.3e-9                   1.4e-8            7.7e-8
     0.1           8.7e-7                   8.3e-7            1.3e-5
-    0.5           2.7e-3                   5.2e-4            4.0e-2
-    2.0           0.86                     0.21              (unusable)
+    0.3           2.1e-4                   6.5e-5            3.1e-3
+    0.5           2.6e-3                   4.8e-4            4.0e-2
+    1.0           7.4e-2                   5.6e-3            1.3
+    2.0           0.84                     1.7e-2            (unusable)
 
 The rule takes the highest modal frequency omega_max the simulation can excite (every joint
 free, passive ones too: the "none" frequencies of ``FlexibleArmModel.vibration_frequencies``,
 maximized over the relative joint angles) and chooses the substep h so that this mode loses at
 most ``energy_drift`` of its energy per second (default 1e-7 / s, so the issue's free-vibration
 check -- energy constant to 1e-6 over 10 s -- holds with margin):
-h = (72 energy_drift / omega_max^6)^(1/5), i.e. y = 0.036 at 91 rad/s, far inside the stability
-limit, with a frequency error below 1e-8. Damping (modal or joint friction) is included in the
-stability limit: a step is stable when |R(lambda h)| <= 1 for every eigenvalue lambda of the
-linearization at the configuration of omega_max.
+h = (72 energy_drift / omega_max^6)^(1/5), i.e. y <= 0.038 at 91 rad/s (chen2007_table1: 3
+substeps per ms, y = 0.030), far inside the stability limit, with a frequency error ~1e-8.
+Damping (modal or joint friction) is included in the stability limit: a step is stable when
+|R(lambda h)| <= 1 for every eigenvalue lambda of the linearization at the configuration of
+omega_max.
 """
 
 from __future__ import annotations
