@@ -30,6 +30,8 @@ setup(
         "arm_controller.controllers": [
             "lai2011 = arm_controller.lai2011:Lai2011Controller",
             "torque_limited = arm_controller.torque_limited:TorqueLimitedController",
+            "vibration_lqr = arm_controller.vibration_lqr:VibrationLQR",
+            "vibration_lqr_rigid = arm_controller.vibration_lqr:VibrationLQRRigid",
         ],
         "armctl.bag_verbs": ["animate = arm_controller.bag_animate:add_animate"],
         "armctl.reproducers": [

@@ -73,6 +73,12 @@ class Controller(ABC):
     name: ClassVar[str] = ""
     #: parameter name -> default value; subclasses extend it.
     defaults: ClassVar[Mapping[str, Any]] = {}
+    #: a swing-up law (the benchmark leaderboard scores every one); False for laws of
+    #: another task, e.g. vibration damping of a flexible arm (arm_controller.vibration_lqr)
+    swing_up: ClassVar[bool] = True
+    #: needs the measured modal state of a flexible arm (``measure_elastic(q_f, dq_f)``
+    #: before ``compute``; see arm_controller.vibration_lqr)
+    uses_elastic_state: ClassVar[bool] = False
 
     def __init__(self, model: ArmModel, params: Mapping[str, Any] | None = None,
                  torque_limits: Sequence[float] | None = None) -> None:

@@ -188,7 +188,8 @@ def test_broken_entry_point_is_named_and_does_not_break_the_others(tmp_path: Pat
     listing = subprocess.run([sys.executable, "-c", "from arm_controller.base import "
                               "controller_names; print(controller_names())"], env=env,
                              capture_output=True, text=True, timeout=120, check=True)
-    assert listing.stdout.strip() == "['lai2011', 'torque_limited']"
+    assert listing.stdout.strip() == ("['lai2011', 'torque_limited', 'vibration_lqr', "
+                                      "'vibration_lqr_rigid']")
     assert "RuntimeWarning: controller entry point 'broken'" in listing.stderr
     good = _armctl(env, "episode", "--controller", "lai2011", "--duration", "0.2",
                    "--no-plots", "--out", str(tmp_path / "good"))

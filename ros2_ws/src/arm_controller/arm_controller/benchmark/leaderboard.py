@@ -1,6 +1,7 @@
 """``armctl benchmark leaderboard``: nominal metrics and robustness of every registered controller.
 
-Entries: every name of ``base.controller_names()`` with its default parameters, except that
+Entries: every swing-up law of ``base.controller_names()`` (``Controller.swing_up``) with its
+default parameters, except that
 ``lai2011`` appears twice, as printed (``policy: paper``) and latched (``policy: latched``).
 For each entry: one nominal episode (``episode.simulate`` from the paper's x0, the preset's
 torque limits, ``spec.duration``) scored with :mod:`.metrics` (double_pendulum's metric set
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 from arm_model import ArmModel
 
-from ..base import controller_names, make_controller
+from ..base import controller_class, controller_names, make_controller
 from ..episode import EpisodeConfig, PlantOptions, simulate
 from ..regions import RegionParameters, in_balance_region
 from .categories import CATEGORIES, BenchmarkSpec
@@ -37,7 +38,8 @@ class Entry:
 
 def entries(names: Sequence[str] | None = None) -> list[Entry]:
     out = []
-    for name in names if names is not None else controller_names():
+    default = [name for name in controller_names() if controller_class(name).swing_up]
+    for name in names if names is not None else default:
         if name == "lai2011":
             out.append(Entry("lai2011 (printed)", name, {"policy": "paper"}))
             out.append(Entry("lai2011 (latched)", name, {"policy": "latched"}))
