@@ -14,7 +14,8 @@
 # - Why 6 Hz and not lower: with a 3.8 mm strip (4.0 Hz) Lai's posture law, designed on the
 #   rigid arm and fed the encoder angles, destabilizes the mode (tip deflection 10 cm after
 #   2 s, growing); with this strip it stays stable and the mode is visibly excited (peak tip
-#   deflection 4.8 mm over 25 s: bench/explore_vibration_decay.py --swingup).
+#   deflection 4.8 mm over 30 s, all in Lai's posture phase, which it then never leaves:
+#   bench/explore_vibration_decay.py --swingup).
 # - Consequences: static tip sag under gravity with the link horizontal rho g l^4 / (8 EI)
 #   = 1.1 cm (2 % of l, small-deflection kinematics hold); at the upright the self-weight is
 #   2.1 % of the buckling load 7.837 EI / l^2 of a cantilever (the model's first-order gravity
