@@ -138,6 +138,40 @@ def test_rank_deficient_point_leaves_the_mode_alone_at_first_order() -> None:
             assert np.max(np.abs(sampled_closed_loop(regular))) < 1.0
 
 
+def test_rigid_lqr_destabilizes_the_clamped_link_at_1_khz() -> None:
+    # Joint 2 passive, link 3 clamped-free: the rigid law's rate gain on joint 3 acts on the
+    # light root of the 0.1 kg beam (Table 1 has no hub inertia), a pole far beyond what a
+    # 1 kHz loop holding the torque can follow. On the flexible arm's own linearization
+    # (FlexibleArmModel.linearize, every coordinate, sampled with ZOH) the rigid law is
+    # unstable, vibration_lqr (designed on the sampled flexible model) is not.
+    from scipy.linalg import expm
+
+    model = FlexibleArmModel.from_preset("chen2007_table1").with_passive([2])
+    a, b = model.linearize(REGULAR)
+    nq = model.n_coordinates
+    block = np.zeros((2 * nq + 2, 2 * nq + 2))
+    block[: 2 * nq, : 2 * nq] = a
+    block[: 2 * nq, 2 * nq:] = b
+    sampled = expm(block * 1e-3)
+    a_d, b_d = sampled[: 2 * nq, : 2 * nq], sampled[: 2 * nq, 2 * nq:]
+    active = list(model.active_index)
+    radius = {}
+    for cls in (VibrationLQR, VibrationLQRRigid):
+        law = cls(model, {"target": list(REGULAR)})
+        gain = np.zeros((2, 2 * nq))                    # on [q, dq] of the full model
+        gain[:, active] = law.gain[:, :2]
+        if cls is VibrationLQR:
+            gain[:, nq - 1] = law.gain[:, 2]
+            gain[:, [nq + j for j in active]] = law.gain[:, 3:5]
+            gain[:, 2 * nq - 1] = law.gain[:, 5]
+        else:
+            gain[:, [nq + j for j in active]] = law.gain[:, 2:]
+        radius[cls] = float(np.max(np.abs(np.linalg.eigvals(a_d - b_d @ gain))))
+    assert radius[VibrationLQRRigid] > 2.0                # measured 3.32
+    # vibration_lqr leaves the passive joint's conserved momentum alone: radius 1, not above.
+    assert radius[VibrationLQR] <= 1.0 + 1e-9
+
+
 def test_measured_elastic_state_and_encoder_angles() -> None:
     model = FlexibleArmModel.from_preset("chen2007_table1")
     law = VibrationLQR(model, {"target": list(REGULAR)})
