@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from arm_tools.verbs.cli_node import SubParsers, cli_session
+from arm_tools.verbs.cli_node import SubParsers, add_spin_time, cli_session
 
 
 def fully_qualified(name: str, namespace: str) -> str:
@@ -27,8 +27,10 @@ def node_names(names_and_namespaces: list[tuple[str, str]], include_hidden: bool
 
 def _list(args: argparse.Namespace) -> int:
     with cli_session("node_list") as cli:
-        cli.spin_for(args.spin_time)
-        found = node_names(cli.node.get_node_names_and_namespaces(), args.all)
+        view = cli.settled_graph(args.spin_time)
+        if not cli.running:
+            return 0  # a signal
+    found = node_names([(name, ns) for ns, name in view.nodes], args.all)
     if args.count_nodes:
         print(len(found))
     else:
@@ -43,5 +45,5 @@ def register(sub: SubParsers) -> None:
     p = verbs.add_parser("list", help="list nodes")
     p.add_argument("-a", "--all", action="store_true", help="include hidden nodes")
     p.add_argument("-c", "--count-nodes", action="store_true", help="print only the count")
-    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    add_spin_time(p)
     p.set_defaults(func=_list)

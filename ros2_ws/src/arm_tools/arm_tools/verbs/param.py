@@ -23,7 +23,7 @@ from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.parameter import get_parameter_value, parameter_value_to_python
 
 from arm_tools.errors import GraphLookupError
-from arm_tools.verbs.cli_node import CliSession, SubParsers, cli_session
+from arm_tools.verbs.cli_node import CliSession, SubParsers, add_spin_time, cli_session
 from arm_tools.verbs.node import node_names
 
 EXIT_FAILED = 1
@@ -64,8 +64,8 @@ def _list(args: argparse.Namespace) -> int:
         if args.node:
             targets = [args.node]
         else:
-            cli.spin_for(args.spin_time)
-            targets = node_names(cli.node.get_node_names_and_namespaces(), include_hidden=False)
+            view = cli.settled_graph(args.spin_time)
+            targets = node_names([(name, ns) for ns, name in view.nodes], include_hidden=False)
         code = 0
         for target in targets:
             try:
@@ -128,7 +128,7 @@ def register(sub: SubParsers) -> None:
     verbs = parser.add_subparsers(dest="param_verb", metavar="VERB", required=True)
     p = verbs.add_parser("list", help="list parameters of one or all nodes")
     p.add_argument("node", nargs="?", default=None)
-    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    add_spin_time(p)
     p.add_argument("--timeout", type=float, default=5.0)
     p.set_defaults(func=_list)
     p = verbs.add_parser("get", help="print a parameter's value")

@@ -21,30 +21,52 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from arm_tools.errors import GraphLookupError, UsageError
 from arm_tools.message_types import get_service, normalize_type_name
 from arm_tools.message_yaml import message_from_yaml
-from arm_tools.verbs.cli_node import SubParsers, cli_session
+from arm_tools.verbs.cli_node import (
+    SubParsers,
+    add_spin_time,
+    cli_session,
+    service_server_types,
+)
 
 
 def _list(args: argparse.Namespace) -> int:
     with cli_session("service_list") as cli:
-        cli.spin_for(args.spin_time)
-        services = cli.node.get_service_names_and_types()
-    for name, types in sorted(services):
+        services = cli.settled_graph(args.spin_time).services
+        if not cli.running:
+            return 0  # a signal
+    for name, types in sorted(services.items()):
         if topic_or_service_is_hidden(name) and not args.include_hidden_services:
             continue
-        print(f"{name} [{', '.join(sorted(types))}]" if args.show_types else name)
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
 
 
 def _call(args: argparse.Namespace) -> int:
-    srv = get_service(normalize_type_name(args.type, "srv"))  # unknown type: exit 2
+    type_name = normalize_type_name(args.type, "srv")
+    srv = get_service(type_name)                               # unknown type: exit 2
     request = message_from_yaml(srv.Request, args.values)      # bad values: exit 2
     if args.rate is not None and args.rate <= 0:
         raise UsageError(f"--rate must be positive, got {args.rate}")
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout must be > 0 s, got {args.timeout}")
     with cli_session("service_call") as cli:
         client = cli.node.create_client(srv, args.service)
-        if not cli.spin_until(client.service_is_ready, 0.5) and cli.running:
+
+        def ready() -> bool:
+            if client.service_is_ready():
+                return True
+            # A client of another type never matches: name the type that is there, at once.
+            there = service_server_types(cli, args.service)
+            if there and type_name not in there:
+                raise UsageError(f"service {args.service} has type {', '.join(sorted(there))}, "
+                                 f"not {type_name}")
+            return False
+
+        start = time.monotonic()
+        if not cli.spin_until(ready, min(0.5, args.timeout)) and cli.running:
             print("waiting for service to become available...", flush=True)
-            if not cli.spin_until(client.service_is_ready, args.timeout) and cli.running:
+            left = args.timeout - (time.monotonic() - start)
+            if not cli.spin_until(ready, left) and cli.running:
                 raise GraphLookupError(
                     f"service {args.service} not available within {args.timeout:g} s"
                 )
@@ -73,7 +95,7 @@ def register(sub: SubParsers) -> None:
     verbs = parser.add_subparsers(dest="service_verb", metavar="VERB", required=True)
     p = verbs.add_parser("list", help="list services")
     p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    add_spin_time(p)
     p.add_argument("--include-hidden-services", action="store_true")
     p.set_defaults(func=_list)
     p = verbs.add_parser("call", help="call a service")

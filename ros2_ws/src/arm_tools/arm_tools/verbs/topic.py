@@ -9,8 +9,11 @@
     armctl topic pub TOPIC TYPE [VALUES] [-r HZ] [-t N | -1] [-p N] [-w N] [--qos-* ...]
 
 ``echo`` and ``hz`` subscribe with ``raw=True`` (bytes; ``echo`` decodes them with rclpy), with
-the QoS the topic's publishers offer (``adaptive_qos``). Without a TYPE they wait up to
-``--timeout`` s for discovery to show the topic. SIGINT/SIGTERM end every verb with exit 0.
+the QoS the topic's publishers offer (``adaptive_qos``). Without
+a TYPE they wait up to ``--timeout`` s for discovery to show the topic. A TYPE the topic does
+not have (``echo``, ``hz``, ``pub``) is exit 2 as soon as discovery shows the topic's own type.
+``list`` waits for discovery to settle (``cli_node.settled_graph``). SIGINT/SIGTERM end every
+verb with exit 0.
 """
 
 from __future__ import annotations
@@ -32,23 +35,25 @@ from arm_tools.message_yaml import message_from_yaml, message_to_yaml
 from arm_tools.verbs.cli_node import (
     CliSession,
     SubParsers,
+    TypeGuard,
     adaptive_qos,
+    add_spin_time,
     cli_session,
     policy,
     publisher_profiles,
-    topic_types,
     wait_for_topic_type,
 )
 
 
 def _list(args: argparse.Namespace) -> int:
     with cli_session("topic_list") as cli:
-        cli.spin_for(args.spin_time)
-        topics = topic_types(cli.node)
+        topics = cli.settled_graph(args.spin_time).topics
+        if not cli.running:
+            return 0  # a signal
     for name in sorted(topics):
         if topic_or_service_is_hidden(name) and not args.include_hidden_topics:
             continue
-        print(f"{name} [{', '.join(sorted(topics[name]))}]" if args.show_types else name)
+        print(f"{name} [{', '.join(topics[name])}]" if args.show_types else name)
     return 0
 
 
@@ -120,8 +125,14 @@ def _echo(args: argparse.Namespace) -> int:
 
         cli.node.create_subscription(cls, args.topic, on_data,
                                      _subscription_qos(args, cli, args.topic), raw=True)
-        timeout = math.inf if args.duration is None else args.duration
-        cli.spin_until(lambda: bool(limit) and count >= limit, timeout)
+        guard = TypeGuard(cli, args.topic, type_name) if args.type else None
+
+        def done() -> bool:
+            if guard is not None and not count:
+                guard.check()  # a TYPE the topic does not have: exit 2 as soon as that shows
+            return bool(limit) and count >= limit
+
+        cli.spin_until(done, math.inf if args.duration is None else args.duration)
     return 0
 
 
@@ -141,9 +152,17 @@ def _hz(args: argparse.Namespace) -> int:
         cli.node.create_subscription(get_message(type_name), args.topic, on_data,
                                      adaptive_qos(publisher_profiles(cli.node, args.topic)),
                                      raw=True)
+        guard = TypeGuard(cli, args.topic, type_name) if args.type else None
+
+        def watch() -> bool:
+            if guard is not None and not stamps:
+                guard.check()  # a TYPE the topic does not have: exit 2 as soon as that shows
+            return False
+
         end = math.inf if args.duration is None else time.monotonic() + args.duration
         while cli.running and time.monotonic() < end:
-            if not cli.spin_for(min(1.0, end - time.monotonic())):
+            cli.spin_until(watch, min(1.0, end - time.monotonic()))
+            if not cli.running:
                 break
             if len(stamps) < 2:
                 print("no new messages", flush=True)
@@ -170,9 +189,14 @@ def _pub(args: argparse.Namespace) -> int:
                      durability=policy(DurabilityPolicy, args.qos_durability))
     with cli_session("topic_pub") as cli:
         publisher = cli.node.create_publisher(type(msg), args.topic, qos)
+        guard = TypeGuard(cli, args.topic, type_name_of(msg))
+
+        def matched() -> bool:
+            guard.check()  # a topic of another type: exit 2 at once, not after the wait
+            return publisher.get_subscription_count() >= wait
+
         if wait:
-            cli.spin_until(lambda: publisher.get_subscription_count() >= wait,
-                           args.max_wait_time_secs)
+            cli.spin_until(matched, args.max_wait_time_secs)
         if not cli.running:
             return 0
         print("publisher: beginning loop", flush=True)
@@ -188,6 +212,7 @@ def _pub(args: argparse.Namespace) -> int:
                 break
             next_t += period
             cli.spin_for(max(0.0, next_t - time.monotonic()))
+            guard.check()  # someone else's topic of another type: stop, and say so
         if qos.reliability == ReliabilityPolicy.RELIABLE and cli.running:
             # Reliable readers get the last samples before this writer goes away.
             publisher.wait_for_all_acked(Duration(seconds=2))
@@ -210,7 +235,7 @@ def register(sub: SubParsers) -> None:
 
     p = verbs.add_parser("list", help="list topics")
     p.add_argument("-t", "--show-types", action="store_true")
-    p.add_argument("--spin-time", type=float, default=1.0, help="discovery time (s)")
+    add_spin_time(p)
     p.add_argument("--include-hidden-topics", action="store_true")
     p.set_defaults(func=_list)
 
