@@ -27,6 +27,7 @@ setup(
             "node = arm_tools.verbs.node:register",
             "bag = arm_tools.verbs.bag:register",
             "param = arm_tools.verbs.param:register",
+            "interface = arm_tools.verbs.interface:register",
         ],
     },
 )

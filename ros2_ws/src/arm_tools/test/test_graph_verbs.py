@@ -9,10 +9,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
-SPIN = "3"  # discovery time for the list verbs: the machine is shared and often loaded
 
 
 def test_topic_pub_reaches_another_process(spawn: Any, probe: Any, armctl: Any,
@@ -42,7 +42,7 @@ def test_topic_echo_list_and_hz(spawn: Any, probe: Any, armctl: Any, run: Any) -
                        "sensor_msgs/msg/JointState"))
     assert field.stdout == "['j1', 'j2']\n---\n" * 2, field.stderr
 
-    listing = run(armctl("topic", "list", "-t", "--spin-time", SPIN))
+    listing = run(armctl("topic", "list", "-t"))
     assert "/arm/joint_states [sensor_msgs/msg/JointState]" in listing.stdout.splitlines()
 
     hz = run(armctl("topic", "hz", "/arm/joint_states", "--duration", "3.5"))
@@ -62,13 +62,13 @@ def test_service_call_and_lists(spawn: Any, probe: Any, armctl: Any, run: Any) -
                       "{position: [1.0, 2.0], velocity: [0.5, 0.5]}"))
     assert "SetState_Response(success=True, message='sum=4')" in call.stdout, call.stderr
 
-    services = run(armctl("service", "list", "-t", "--spin-time", SPIN)).stdout.splitlines()
+    services = run(armctl("service", "list", "-t")).stdout.splitlines()
     assert "/sim/trigger [std_srvs/srv/Trigger]" in services
     assert "/sim/set_state [arm_interfaces/srv/SetState]" in services
     assert not [s for s in services if "_armctl" in s]  # the CLI's own node is hidden
-    nodes = run(armctl("node", "list", "--spin-time", SPIN)).stdout.splitlines()
+    nodes = run(armctl("node", "list")).stdout.splitlines()
     assert nodes == ["/sim/probe"]
-    everything = run(armctl("node", "list", "-a", "--spin-time", SPIN)).stdout.splitlines()
+    everything = run(armctl("node", "list", "-a")).stdout.splitlines()
     assert any(n.startswith("/_armctl_node_list_") for n in everything)
 
     missing = run(armctl("service", "call", "/nobody", "std_srvs/srv/Trigger", "--timeout", "1"))
@@ -93,7 +93,7 @@ def test_param_list_get_set(spawn: Any, probe: Any, armctl: Any, run: Any) -> No
     assert param("get", "/probe", "gain").stdout == "Double value is: 2.5\n"  # unchanged
     missing = param("get", "/nobody", "x", "--timeout", "0.5")
     assert missing.returncode == 1 and "Node not found: /nobody" in missing.stderr
-    every = param("list", "--spin-time", SPIN).stdout
+    every = param("list").stdout
     assert "/probe:\n" in every and "  gain\n" in every
 
 
@@ -130,3 +130,121 @@ def test_run_finds_the_workspace_executables(armctl: Any, run: Any) -> None:
 
     found = executables("arm_sim")
     assert "sim_node" in found and found["sim_node"].parts[-3:] == ("lib", "arm_sim", "sim_node")
+
+
+def test_topic_type_info_and_bw(spawn: Any, probe: Any, armctl: Any, run: Any) -> None:
+    spawn(probe("talker", "-r", "__ns:=/arm")).read_line()
+    typed = run(armctl("topic", "type", "/arm/joint_states"))
+    assert typed.returncode == 0 and typed.stdout == "sensor_msgs/msg/JointState\n", typed
+    info = run(armctl("topic", "info", "/arm/joint_states")).stdout
+    assert info == ("Type: sensor_msgs/msg/JointState\nPublisher count: 1\n"
+                    "Subscription count: 0\n"), info
+    verbose = run(armctl("topic", "info", "-v", "/arm/joint_states")).stdout
+    blocks = verbose.split("\n\n")  # ros2's layout: one block per line or endpoint
+    assert blocks[:2] == ["Type: sensor_msgs/msg/JointState", "Publisher count: 1"], verbose
+    endpoint = blocks[2].splitlines()
+    assert endpoint[:3] == ["Node name: probe", "Node namespace: /arm",
+                            "Topic type: sensor_msgs/msg/JointState"], verbose
+    assert endpoint[3].startswith("Topic type hash: RIHS01_")
+    assert endpoint[4:7] == ["Endpoint type: PUBLISHER", endpoint[5], "QoS profile:"]
+    assert endpoint[5].startswith("GID: ") and "  Reliability: RELIABLE" in endpoint
+    assert blocks[3] == "Subscription count: 0"
+    unknown = run(armctl("topic", "info", "/arm/nothing"))
+    assert unknown.returncode == 1 and "Unknown topic '/arm/nothing'" in unknown.stderr
+
+    bw = run(armctl("topic", "bw", "/arm/joint_states", "--duration", "4"))
+    assert bw.returncode == 0, bw.stderr
+    lines = bw.stdout.splitlines()
+    assert lines[0] == "Subscribed to [/arm/joint_states]"
+    # the probe's JointState, serialized: its size does not depend on the counter's value
+    from arm_tools.interfaces import typestore
+
+    store = typestore()
+    types = store.types
+    msg = types["sensor_msgs/msg/JointState"](
+        header=types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](
+            sec=1, nanosec=2), frame_id=""),
+        name=["j1", "j2"], position=np.array([1.0, -1.0]), velocity=np.array([]),
+        effort=np.array([]))
+    size = len(store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+    rate, _, count = lines[-2].partition(" KB/s from ")
+    assert 0.8 * 100 * size / 1e3 < float(rate) < 1.2 * 100 * size / 1e3, bw.stdout
+    assert count.endswith(" messages")
+    mean = f"{size / 1e3:.2f} KB"
+    assert lines[-1] == f"\tMessage size mean: {mean} min: {mean} max: {mean}", bw.stdout
+
+
+def test_node_info(spawn: Any, probe: Any, armctl: Any, run: Any) -> None:
+    spawn(probe("server", "-r", "__ns:=/sim")).read_json("ready")
+    info = run(armctl("node", "info", "/sim/probe"))
+    assert info.returncode == 0, info.stderr
+    lines = info.stdout.splitlines()
+    assert lines[:3] == ["/sim/probe", "  Subscribers:", ""]  # ros2: an empty section, ""
+    assert lines[3] == "  Publishers:"
+    assert "    /rosout: rcl_interfaces/msg/Log" in lines
+    servers = lines[lines.index("  Service Servers:") + 1: lines.index("  Service Clients:")]
+    assert "    /sim/trigger: std_srvs/srv/Trigger" in servers
+    assert "    /sim/set_state: arm_interfaces/srv/SetState" in servers
+    assert "    /sim/probe/get_parameters: rcl_interfaces/srv/GetParameters" in servers
+    assert lines[-4:] == ["  Action Servers:", "", "  Action Clients:", ""]
+    missing = run(armctl("node", "info", "/sim/nobody"))
+    assert missing.returncode == 1 and "Unable to find node '/sim/nobody'" in missing.stderr
+
+
+def test_param_dump_loads_back_and_empty_arrays(spawn: Any, probe: Any, armctl: Any,
+                                               run: Any, tmp_path: Path) -> None:
+    first = spawn(probe("server"))
+    first.read_json("ready")
+    assert run(armctl("param", "set", "/probe", "gain", "2.5")).returncode == 0
+    # rclpy types an empty list as a byte array; the node declared no type (dynamic typing)
+    empty = run(armctl("param", "get", "/probe", "limits")).stdout
+    assert empty == "Array values are: []\n", empty
+    dump = run(armctl("param", "dump", "/probe"))
+    assert dump.returncode == 0, dump.stderr
+    import yaml
+
+    params = yaml.safe_load(dump.stdout)["/probe"]["ros__parameters"]
+    assert params["gain"] == 2.5 and params["label"] == "probe"
+    assert params["joints"] == ["a", "b"] and params["lai2011"] == {"eta": 0.5}
+    first.kill()
+    changed = dict(yaml.safe_load(dump.stdout))
+    changed["/probe"]["ros__parameters"]["lai2011"]["eta"] = 0.75
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(changed))
+    second = spawn(probe("server", "--params-file", str(tmp_path / "params.yaml")))
+    second.read_json("ready")
+    assert run(armctl("param", "get", "/probe", "gain")).stdout == "Double value is: 2.5\n"
+    assert run(armctl("param", "get", "/probe", "lai2011.eta")).stdout == \
+        "Double value is: 0.75\n"
+
+
+def test_interface_show_and_list(armctl: Any, run: Any) -> None:
+    from ament_index_python.packages import get_package_share_directory
+
+    share = Path(get_package_share_directory("arm_interfaces"))
+    srv = run(armctl("interface", "show", "arm_interfaces/srv/Controllability"))
+    assert srv.returncode == 0, srv.stderr
+    assert srv.stdout == (share / "srv" / "Controllability.srv").read_text()  # with comments
+    bare = run(armctl("interface", "show", "arm_interfaces/srv/Controllability",
+                      "--no-comments")).stdout.splitlines()
+    assert "bool gravity" in bare and not [line for line in bare if "#" in line]
+    state = run(armctl("interface", "show", "sensor_msgs/msg/JointState",
+                       "--no-comments")).stdout.splitlines()
+    # nested definitions follow their field, one tab deeper (ros2 interface show)
+    assert state[:5] == ["std_msgs/Header header", "\tbuiltin_interfaces/Time stamp",
+                         "\t\tint32 sec", "\t\tuint32 nanosec", "\tstring frame_id"]
+    assert state[5:] == ["string[] name", "float64[] position", "float64[] velocity",
+                         "float64[] effort"]
+    unknown = run(armctl("interface", "show", "arm_interfaces/srv/Nope"))
+    assert unknown.returncode == 2 and "arm_interfaces has no srv Nope" in unknown.stderr
+
+    listed = run(armctl("interface", "list")).stdout.splitlines()
+    assert listed.index("Messages:") < listed.index("    sensor_msgs/msg/JointState") \
+        < listed.index("Services:") < listed.index("    arm_interfaces/srv/Controllability") \
+        < listed.index("Actions:")
+    files = sorted(f"arm_interfaces/{p.parent.name}/{p.stem}"
+                   for kind in ("msg", "srv") for p in (share / kind).glob(f"*.{kind}"))
+    package = run(armctl("interface", "package", "arm_interfaces")).stdout.splitlines()
+    assert package == files
+    packages = run(armctl("interface", "packages")).stdout.splitlines()
+    assert {"arm_interfaces", "std_srvs", "sensor_msgs"} <= set(packages)
+    assert packages == sorted(packages)

@@ -1,15 +1,21 @@
-"""``armctl param list|get|set`` over a node's rcl_interfaces parameter services.
+"""``armctl param list|get|set|dump`` over a node's rcl_interfaces parameter services.
 
 ::
 
     armctl param list [NODE] [--spin-time S] [--timeout S]
     armctl param get NODE NAME [--hide-type] [--timeout S]
     armctl param set NODE NAME VALUE [--timeout S]          # VALUE parsed as YAML, as ros2
+    armctl param dump NODE [--timeout S] > params.yaml      # loadable with --params-file
 
 Output as ``ros2 param``: ``list`` prints ``  name`` lines (under ``/node:`` headers when no
 NODE is given), ``get`` prints ``Double value is: 1.5``, ``set`` prints ``Set parameter
-successful`` or ``Setting parameter failed: <the node's reason>`` (exit 1). A node without
-parameter services within ``--timeout`` s is ``Node not found`` (exit 1).
+successful`` or ``Setting parameter failed: <the node's reason>`` (exit 1), ``dump`` the YAML
+``{/node: {ros__parameters: {...}}}`` with dotted names nested. A node without parameter
+services within ``--timeout`` s is ``Node not found`` (exit 1).
+
+An empty array has no element type of its own, and rclpy types a ``[]`` as a byte array: ``get``
+asks the node (``describe_parameters``) and prints ``Array values are: []`` for a dynamically
+typed parameter (the project's nodes declare theirs so), the declared type's label otherwise.
 """
 
 from __future__ import annotations
@@ -18,9 +24,11 @@ import argparse
 import sys
 from typing import Any
 
-from rcl_interfaces.msg import Parameter, ParameterType
-from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
-from rclpy.parameter import get_parameter_value, parameter_value_to_python
+import yaml
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+from rclpy.parameter import PARAMETER_SEPARATOR_STRING, get_parameter_value
+from rclpy.parameter import parameter_value_to_python as _to_python
 
 from arm_tools.errors import GraphLookupError
 from arm_tools.verbs.cli_node import CliSession, SubParsers, add_spin_time, cli_session
@@ -38,6 +46,19 @@ _LABELS = {
     ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values are",
     ParameterType.PARAMETER_STRING_ARRAY: "String values are",
 }
+_ARRAYS = {ParameterType.PARAMETER_BYTE_ARRAY, ParameterType.PARAMETER_BOOL_ARRAY,
+           ParameterType.PARAMETER_INTEGER_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY,
+           ParameterType.PARAMETER_STRING_ARRAY}
+
+
+def plain_value(value: ParameterValue) -> Any:
+    """A parameter's value as plain Python (lists, not ``array.array``s), for YAML and print."""
+    python = _to_python(value)
+    if hasattr(python, "tolist"):
+        return python.tolist()
+    if not isinstance(python, bool | int | float | str | None):
+        return list(python)
+    return python
 
 
 def _call(cli: CliSession, target: str, service: str, srv: Any, request: Any,
@@ -90,6 +111,15 @@ def _get(args: argparse.Namespace) -> int:
     with cli_session("param_get") as cli:
         response = _call(cli, args.node, "get_parameters", GetParameters,
                          GetParameters.Request(names=[args.name]), args.timeout)
+        declared = None
+        if response is not None and response.values and response.values[0].type in _ARRAYS \
+                and not plain_value(response.values[0]):
+            described = _call(cli, args.node, "describe_parameters", DescribeParameters,
+                              DescribeParameters.Request(names=[args.name]), args.timeout)
+            if described is not None and described.descriptors:
+                descriptor = described.descriptors[0]
+                # rclpy keeps a dynamically typed parameter's descriptor type at its value's
+                declared = None if descriptor.dynamic_typing else descriptor.type
     if response is None:
         return 0
     if not response.values:
@@ -99,12 +129,11 @@ def _get(args: argparse.Namespace) -> int:
     if value.type == ParameterType.PARAMETER_NOT_SET:
         print("Parameter not set.")
         return EXIT_FAILED
-    python = parameter_value_to_python(value)
-    if hasattr(python, "tolist"):
-        python = python.tolist()
-    elif not isinstance(python, bool | int | float | str):
-        python = list(python)
-    print(python if args.hide_type else f"{_LABELS[value.type]}: {python}")
+    python = plain_value(value)
+    label = _LABELS[value.type]
+    if value.type in _ARRAYS and not python:
+        label = _LABELS.get(declared, "Array values are")
+    print(python if args.hide_type else f"{label}: {python}")
     return 0
 
 
@@ -123,8 +152,40 @@ def _set(args: argparse.Namespace) -> int:
     return EXIT_FAILED
 
 
+def nested_parameters(names: list[str], values: list[Any]) -> dict[str, Any]:
+    """``{"a.b": 1, "c": 2}`` -> ``{"a": {"b": 1}, "c": 2}`` (the params-file layout)."""
+    tree: dict[str, Any] = {}
+    for name, value in zip(names, values, strict=True):
+        *path, leaf = name.split(PARAMETER_SEPARATOR_STRING)
+        branch = tree
+        for part in path:
+            branch = branch.setdefault(part, {})
+        branch[leaf] = value
+    return tree
+
+
+def _dump(args: argparse.Namespace) -> int:
+    target = args.node if args.node.startswith("/") else f"/{args.node}"
+    with cli_session("param_dump") as cli:
+        listed = _call(cli, target, "list_parameters", ListParameters,
+                       ListParameters.Request(), args.timeout)
+        if listed is None:
+            return 0
+        names = sorted(listed.result.names)
+        got = _call(cli, target, "get_parameters", GetParameters,
+                    GetParameters.Request(names=names), args.timeout)
+        if got is None:
+            return 0
+    if len(got.values) != len(names):
+        raise GraphLookupError(f"{target}/get_parameters answered {len(got.values)} values "
+                               f"for {len(names)} names")
+    tree = nested_parameters(names, [plain_value(v) for v in got.values])
+    print(yaml.safe_dump({target: {"ros__parameters": tree}}, default_flow_style=False))
+    return 0
+
+
 def register(sub: SubParsers) -> None:
-    parser = sub.add_parser("param", help="list, get and set node parameters")
+    parser = sub.add_parser("param", help="list, get, set and dump node parameters")
     verbs = parser.add_subparsers(dest="param_verb", metavar="VERB", required=True)
     p = verbs.add_parser("list", help="list parameters of one or all nodes")
     p.add_argument("node", nargs="?", default=None)
@@ -143,3 +204,7 @@ def register(sub: SubParsers) -> None:
     p.add_argument("value")
     p.add_argument("--timeout", type=float, default=5.0)
     p.set_defaults(func=_set)
+    p = verbs.add_parser("dump", help="print a node's parameters as a params file (YAML)")
+    p.add_argument("node")
+    p.add_argument("--timeout", type=float, default=5.0)
+    p.set_defaults(func=_dump)

@@ -1,19 +1,22 @@
-"""``armctl topic list|echo|hz|pub`` with ``ros2 topic``'s arguments and output.
+"""``armctl topic list|type|info|echo|hz|bw|pub`` with ``ros2 topic``'s arguments and output.
 
 ::
 
     armctl topic list [-t] [--spin-time S] [--include-hidden-topics]
+    armctl topic type TOPIC
+    armctl topic info TOPIC [-v]                    # -v: each endpoint's node, GID and QoS
+    armctl topic bw TOPIC [-w WINDOW] [--duration S]
     armctl topic echo TOPIC [TYPE] [--once] [--times N] [--raw] [--no-arr] [--no-str]
                       [-l N | -f] [--flow-style] [--field F] [--qos-* ...]
     armctl topic hz TOPIC [-w WINDOW] [--duration S]
     armctl topic pub TOPIC TYPE [VALUES] [-r HZ] [-t N | -1] [-p N] [-w N] [--qos-* ...]
 
 ``echo`` and ``hz`` subscribe with ``raw=True`` (bytes; ``echo`` decodes them with rclpy), with
-the QoS the topic's publishers offer (``adaptive_qos``). Without
+the QoS the topic's publishers offer (``adaptive_qos``); ``bw`` best effort, as ros2's. Without
 a TYPE they wait up to ``--timeout`` s for discovery to show the topic. A TYPE the topic does
 not have (``echo``, ``hz``, ``pub``) is exit 2 as soon as discovery shows the topic's own type.
-``list`` waits for discovery to settle (``cli_node.settled_graph``). SIGINT/SIGTERM end every
-verb with exit 0.
+``list``, ``type`` and ``info`` wait for discovery to settle (``cli_node.settled_graph``); an
+unknown topic is exit 1. SIGINT/SIGTERM end every verb with exit 0.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import time
 from typing import Any
 
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
@@ -34,6 +37,7 @@ from arm_tools.message_types import get_message, normalize_type_name, type_name_
 from arm_tools.message_yaml import message_from_yaml, message_to_yaml
 from arm_tools.verbs.cli_node import (
     CliSession,
+    GraphView,
     SubParsers,
     TypeGuard,
     adaptive_qos,
@@ -54,6 +58,90 @@ def _list(args: argparse.Namespace) -> int:
         if topic_or_service_is_hidden(name) and not args.include_hidden_topics:
             continue
         print(f"{name} [{', '.join(topics[name])}]" if args.show_types else name)
+    return 0
+
+
+def _lookup(cli: CliSession, args: argparse.Namespace) -> GraphView:
+    return cli.settled_graph(args.spin_time, found=lambda view: args.topic_name in view.topics)
+
+
+def _type(args: argparse.Namespace) -> int:
+    with cli_session("topic_type") as cli:
+        types = _lookup(cli, args).topics.get(args.topic_name)
+        if not cli.running:
+            return 0
+    if not types:
+        raise GraphLookupError(f"Unknown topic '{args.topic_name}'")
+    print("\n".join(types))
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    with cli_session("topic_info") as cli:
+        types = _lookup(cli, args).topics.get(args.topic_name)
+        if not cli.running:
+            return 0
+        if not types:
+            raise GraphLookupError(f"Unknown topic '{args.topic_name}'")
+        publishers = cli.node.get_publishers_info_by_topic(args.topic_name)
+        subscriptions = cli.node.get_subscriptions_info_by_topic(args.topic_name)
+    end = "\n\n" if args.verbose else "\n"
+    # ros2's layout; an endpoint prints as rclpy's TopicEndpointInfo does (node, type, type
+    # hash, endpoint kind, GID, QoS profile).
+    print(f"Type: {types[0] if len(types) == 1 else list(types)}", end=end)
+    print(f"Publisher count: {len(publishers)}", end=end)
+    for info in publishers if args.verbose else []:
+        print(info, end=end)
+    print(f"Subscription count: {len(subscriptions)}", end=end)
+    for info in subscriptions if args.verbose else []:
+        print(info, end=end)
+    return 0
+
+
+def _bytes(count: float, unit: str) -> str:
+    scale = {"B": 1.0, "KB": 1e3, "MB": 1e6}[unit]
+    return f"{count / scale:.0f} B" if unit == "B" else f"{count / scale:.2f} {unit}"
+
+
+def bandwidth_line(stamps: list[float], sizes: list[int], now: float) -> str | None:
+    """ros2 topic bw's report of a window: bytes/s since its first message, sizes."""
+    if len(stamps) < 2 or now <= stamps[0]:
+        return None
+    rate = sum(sizes) / (now - stamps[0])
+    unit = "B" if rate < 1e3 else "KB" if rate < 1e6 else "MB"
+    mean = sum(sizes) / len(sizes)
+    return (f"{_bytes(rate, unit)}/s from {len(sizes)} messages\n\tMessage size mean: "
+            f"{_bytes(mean, unit)} min: {_bytes(min(sizes), unit)} "
+            f"max: {_bytes(max(sizes), unit)}")
+
+
+def _bw(args: argparse.Namespace) -> int:
+    if args.window < 1:
+        raise UsageError(f"--window must be >= 1, got {args.window}")
+    with cli_session("topic_bw") as cli:
+        type_name = _resolve_type(cli, args.topic, None, args.timeout)
+        if type_name is None:
+            return 0
+        stamps: list[float] = []
+        sizes: list[int] = []
+
+        def on_data(data: bytes) -> None:
+            stamps.append(time.monotonic())
+            sizes.append(len(data))
+            if len(stamps) > args.window:
+                del stamps[0], sizes[0]
+
+        # ros2 topic bw subscribes best effort, which matches every publisher.
+        cli.node.create_subscription(get_message(type_name), args.topic, on_data,
+                                     qos_profile_sensor_data, raw=True)
+        print(f"Subscribed to [{args.topic}]", flush=True)
+        end = math.inf if args.duration is None else time.monotonic() + args.duration
+        while cli.running and time.monotonic() < end:
+            if not cli.spin_for(min(1.0, end - time.monotonic())):
+                break
+            line = bandwidth_line(stamps, sizes, time.monotonic())
+            if line:
+                print(line, flush=True)
     return 0
 
 
@@ -238,6 +326,25 @@ def register(sub: SubParsers) -> None:
     add_spin_time(p)
     p.add_argument("--include-hidden-topics", action="store_true")
     p.set_defaults(func=_list)
+
+    p = verbs.add_parser("type", help="print a topic's type")
+    p.add_argument("topic_name")
+    add_spin_time(p)
+    p.set_defaults(func=_type)
+
+    p = verbs.add_parser("info", help="print a topic's type and endpoint counts")
+    p.add_argument("topic_name")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="also each publisher and subscription: node, type hash, GID, QoS")
+    add_spin_time(p)
+    p.set_defaults(func=_info)
+
+    p = verbs.add_parser("bw", help="print the bandwidth a topic uses")
+    p.add_argument("topic")
+    p.add_argument("-w", "--window", type=int, default=100, help="messages in the window")
+    p.add_argument("--timeout", type=float, default=5.0, help="type discovery timeout (s)")
+    p.add_argument("--duration", type=float, default=None, help="stop after (s)")
+    p.set_defaults(func=_bw)
 
     p = verbs.add_parser("echo", help="print messages of a topic")
     p.add_argument("topic")

@@ -6,7 +6,7 @@ Usage: ``python probe.py ROLE [--ros-args ...]``; prints one JSON object per lin
 * ``listener``: prints ``{"seq": ..., "names": [...]}`` for each JointState on ``joint_states``
 * ``server``: ``set_state`` (arm_interfaces/srv/SetState) and ``trigger`` (std_srvs/srv/Trigger,
   answers ``message: "triggered <n>"``); parameters ``gain`` (1.5), ``label`` ("probe"),
-  ``joints`` (["a", "b"])
+  ``joints`` (["a", "b"]), ``limits`` ([], dynamically typed), ``lai2011.eta`` (0.5)
 * ``sink``: prints ``{"data": ...}`` for each std_msgs/String on ``/chatter``
 """
 
@@ -19,6 +19,7 @@ from typing import Any
 
 import rclpy
 from arm_interfaces.srv import SetState
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -43,6 +44,9 @@ class Probe(Node):
             self.declare_parameter("gain", 1.5)
             self.declare_parameter("label", "probe")
             self.declare_parameter("joints", ["a", "b"])
+            # as the project's nodes declare a list that may stay empty (torque_limits)
+            self.declare_parameter("limits", [], ParameterDescriptor(dynamic_typing=True))
+            self.declare_parameter("lai2011.eta", 0.5)
             self.create_service(SetState, "set_state", self.set_state)
             self.create_service(Trigger, "trigger", self.trigger)
         elif role == "sink":
