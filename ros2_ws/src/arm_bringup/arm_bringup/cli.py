@@ -15,6 +15,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from arm_tools.bag_paths import resolve_bag
+
 from arm_bringup.report import HEADLINE
 
 ANIMATION = "arm.gif"
@@ -27,9 +29,7 @@ def _report(args: argparse.Namespace) -> int:
 
     from arm_bringup.report import report
 
-    bag = Path(args.bag)
-    if not (bag / "metadata.yaml").exists():
-        raise FileNotFoundError(f"no rosbag2 bag at {str(bag)!r} (metadata.yaml missing)")
+    bag = resolve_bag(args.bag)  # the bag directory, its metadata.yaml or a storage file
     limits = None
     if args.torque_limit:
         try:
@@ -59,7 +59,7 @@ def add_report(verbs: Any) -> None:
     """Add ``report`` to the sub-parsers of ``armctl bag`` (an ``armctl.bag_verbs`` entry)."""
     p = verbs.add_parser("report", help="metrics and plots (energy, angles, torques, mode "
                          "timeline) of a bag of the arm graph")
-    p.add_argument("bag", help="bag directory")
+    p.add_argument("bag", help="bag directory (or its .mcap/.db3 file)")
     p.add_argument("--model", default="lai2011_table1", help="model preset or YAML path")
     p.add_argument("--torque-limit", default=None, metavar="T1,T3",
                    help="plant limits, for the saturated fraction")

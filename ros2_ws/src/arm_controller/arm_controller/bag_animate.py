@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+from arm_tools.bag_paths import resolve_bag
 from numpy.typing import NDArray
 
 from .bag_io import JOINT_STATE_TYPE, JOINT_STATES, STATUS, STATUS_TYPE
@@ -403,8 +404,7 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
     suffix = out.suffix.lower()
     if suffix not in SUFFIXES:
         raise AnimateError(f"--out must end in .gif or .mp4 (got {str(out)!r})")
-    if not (bag / "metadata.yaml").exists():
-        raise AnimateError(f"BAG: no rosbag2 bag at {str(bag)!r} (metadata.yaml missing)")
+    bag = resolve_bag(bag)  # the bag directory, its metadata.yaml or a storage file
     scan = scan_bag(bag)
     geometry = (geometry_from_urdf(scan.urdf) if scan.urdf is not None
                 else geometry_from_model(model))
@@ -474,7 +474,7 @@ def add_animate(verbs: Any) -> None:
     """Add ``animate`` to the sub-parsers of ``armctl bag`` (an ``armctl.bag_verbs`` entry)."""
     p = verbs.add_parser("animate", help="draw the arm from a bag's joint states into a GIF "
                          "or MP4 (links, passive joint, tip trail, time, mode, torque bars)")
-    p.add_argument("bag", help="bag directory")
+    p.add_argument("bag", help="bag directory (or its .mcap/.db3 file)")
     p.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs imageio-ffmpeg)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (> 0; default 30)")
     p.add_argument("--speed", type=float, default=1.0,

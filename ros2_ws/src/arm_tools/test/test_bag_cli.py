@@ -169,3 +169,53 @@ def test_play_skips_a_topic_whose_type_is_not_installed(tmp_path: Path, spawn: A
     assert code == 0 and "skipping /tf" in err and "tf2_msgs" in err, err
     asked = run(armctl("bag", "play", str(bag_dir), "--topics", "/tf"))
     assert asked.returncode == 2 and "tf2_msgs/msg/TFMessage" in asked.stderr, asked.stderr
+
+
+def test_record_stop_after_counts_from_the_first_message(tmp_path: Path, spawn: Any,
+                                                          probe: Any, armctl: Any,
+                                                          run: Any) -> None:
+    # The topic is named, not typed: discovery first (seconds here), then 3 s of messages.
+    spawn(probe("talker")).read_line()  # 100 Hz
+    out = tmp_path / "bag"
+    rec = run(armctl("bag", "record", "-o", str(out), "/joint_states", "--stop-after", "3"),
+              timeout=90)
+    assert rec.returncode == 0, rec.stderr
+    with Reader(out) as reader:
+        span_ns = reader.end_time - 1 - reader.start_time   # rosbags: end_time is exclusive
+        count = reader.message_count
+    assert 2.9e9 <= span_ns <= 3.0e9, span_ns   # the first message to the last within 3 s
+    assert count >= 100, count
+    info = run(armctl("bag", "info", str(out))).stdout
+    whole, frac = divmod(span_ns, 1_000_000_000)
+    assert f"Duration:          {whole}.{frac:09d}s" in info  # exact nanoseconds, as ros2
+
+    split = run(armctl("bag", "record", "-o", str(tmp_path / "other"), "/joint_states",
+                       "-d", "5"))
+    assert split.returncode == 2 and not (tmp_path / "other").exists()
+    assert "--max-bag-duration splits the bag" in split.stderr
+    assert "use --stop-after 5" in split.stderr
+
+
+def test_a_bag_is_named_by_its_directory_or_its_files(tmp_path: Path, armctl: Any,
+                                                      run: Any) -> None:
+    bag_dir = tmp_path / "demo" / "bag"
+    with BagWriter(bag_dir) as bag:
+        bag.add_topic("/chatter", "std_msgs/msg/String")
+        bag.write("/chatter", 1_000_000_000, String(data="a"))
+        bag.write("/chatter", 3_500_000_001, String(data="b"))
+    (mcap,) = bag_dir.glob("*.mcap")
+    by_dir = run(armctl("bag", "info", str(bag_dir)))
+    assert by_dir.returncode == 0, by_dir.stderr
+    assert "Duration:          2.500000001s" in by_dir.stdout   # first to last, exactly
+    assert "End:               Jan 01 1970 00:00:03.500000001 (3.500000001)" in by_dir.stdout
+    for other in (mcap, bag_dir / "metadata.yaml"):
+        same = run(armctl("bag", "info", str(other)))
+        assert same.returncode == 0 and same.stdout == by_dir.stdout, same.stderr
+    holder = run(armctl("bag", "info", str(tmp_path / "demo")))
+    assert holder.returncode == 2
+    assert f"'{tmp_path / 'demo'}' is not a bag, but holds one: {bag_dir}" in holder.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    plain = run(armctl("bag", "play", str(empty)))
+    assert plain.returncode == 2 and "is a directory, not a rosbag2 bag" in plain.stderr
+    assert "Traceback" not in plain.stderr

@@ -3,20 +3,27 @@
 ::
 
     armctl bag record [TOPIC ...] [-a [--include-hidden-topics]] [-o DIR] [-s mcap|sqlite3]
-                      [-d MAX_S] [--type T:TYPE]
+                      [--stop-after S] [--type T:TYPE]
     armctl bag play BAG [-r RATE] [-l] [--clock [HZ]] [--topics T ...] [-d DELAY_S]
                         [--wait-for-subscribers N]
     armctl bag info BAG
     armctl bag recover BAG -o DIR          # a bag whose recorder was killed
     armctl bag report BAG ...              # from arm_bringup (entry point armctl.bag_verbs)
 
+BAG is the bag directory, its ``metadata.yaml`` or one of its ``.mcap``/``.db3`` files, as
+rosbag2 accepts it (``arm_tools.bag_paths.resolve_bag``, which report and animate use too).
+
 ``record`` subscribes with ``raw=True`` and writes the CDR bytes as received, stamped with the
 receive time; each topic's QoS is adapted to its publishers as rosbag2 does, and their offered
 profiles go into the metadata. Topics named on the command line are subscribed once discovery
-shows their type (``--type`` subscribes at once). SIGINT/SIGTERM close the bag: it is complete
-and readable, exit code 0. ``play`` publishes the recorded bytes (``publish(bytes)``) at their
-recorded spacing divided by ``--rate``, with the recorded QoS, and optionally ``/clock`` in
-bag time.
+shows their type (``--type`` subscribes at once). ``--stop-after S`` (armctl's; ``ros2 bag
+record`` has no such option) closes the bag S seconds after its first message was received,
+so the bag spans at most S s of receive time however long discovery took; messages received
+later are not written. ``-d/--max-bag-duration`` means what it means in ros2 (split the bag
+into files of that many seconds), which armctl does not do: it is refused, naming
+``--stop-after``. SIGINT/SIGTERM close the bag: it is complete and readable, exit code 0.
+``play`` publishes the recorded bytes (``publish(bytes)``) at their recorded spacing divided by
+``--rate``, with the recorded QoS, and optionally ``/clock`` in bag time.
 
 Other packages add sub-verbs with an entry point in ``armctl.bag_verbs`` naming a callable that
 receives these sub-parsers (``arm_bringup``'s ``report``).
@@ -43,6 +50,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosgraph_msgs.msg import Clock
 
 from arm_tools.bag import BagReader, BagWriter, TopicInfo
+from arm_tools.bag_paths import STORAGE_SUFFIXES, resolve_bag
 from arm_tools.errors import BagError, UnknownTypeError, UsageError
 from arm_tools.message_types import get_message, normalize_type_name
 from arm_tools.verbs.cli_node import (
@@ -66,6 +74,13 @@ def _log(text: str) -> None:
 
 
 def _record(args: argparse.Namespace) -> int:
+    if args.max_bag_duration is not None:
+        raise UsageError("-d/--max-bag-duration splits the bag into files of that many seconds "
+                         "in ros2 bag record, which armctl bag record does not do; to stop "
+                         f"recording after {args.max_bag_duration:g} s use --stop-after "
+                         f"{args.max_bag_duration:g}")
+    if args.stop_after is not None and not args.stop_after > 0:
+        raise UsageError(f"--stop-after must be > 0 s, got {args.stop_after}")
     if not args.all and not args.topics and not args.type:
         raise UsageError("bag record needs topics, --type TOPIC:TYPE or -a/--all")
     fixed: dict[str, str] = {}
@@ -81,6 +96,8 @@ def _record(args: argparse.Namespace) -> int:
     with cli_session("bag_record") as cli, BagWriter(out, storage=args.storage) as bag:
         recorded: set[str] = set()
         skipped: set[str] = set()
+        stop_ns = math.inf if args.stop_after is None else args.stop_after * 1e9
+        first_ns: list[int] = []   # receive time of the bag's first message
 
         def subscribe(topic: str, type_name: str) -> None:
             profiles = publisher_profiles(cli.node, topic)
@@ -93,7 +110,11 @@ def _record(args: argparse.Namespace) -> int:
                 return
 
             def on_data(data: bytes, topic: str = topic) -> None:
-                bag.write(topic, time.time_ns(), data)
+                now = time.time_ns()
+                if not first_ns:
+                    first_ns.append(now)
+                if now - first_ns[0] <= stop_ns:
+                    bag.write(topic, now, data)
 
             qos = adaptive_qos(profiles, depth=RECORD_DEPTH)
             cli.node.create_subscription(get_message(type_name), topic, on_data, qos, raw=True)
@@ -111,10 +132,10 @@ def _record(args: argparse.Namespace) -> int:
 
         for topic, type_name in fixed.items():
             subscribe(topic, type_name)
-        _log("Recording...")
-        end = math.inf if args.max_duration is None else time.monotonic() + args.max_duration
+        _log("Recording..." if args.stop_after is None else
+             f"Recording... (until {args.stop_after:g} s after the first message)")
         next_discovery = 0.0
-        while cli.running and time.monotonic() < end:
+        while cli.running and not (first_ns and time.time_ns() - first_ns[0] > stop_ns):
             if time.monotonic() >= next_discovery:
                 discover()
                 next_discovery = time.monotonic() + DISCOVERY_PERIOD_S
@@ -137,11 +158,12 @@ def _play_qos(info: TopicInfo) -> QoSProfile:
 
 
 def _play(args: argparse.Namespace) -> int:
+    bag_dir = resolve_bag(args.bag)
     if args.rate <= 0:
         raise UsageError(f"--rate must be positive, got {args.rate}")
     if args.clock < 0:
         raise UsageError(f"--clock must be a rate >= 0 Hz, got {args.clock}")
-    with BagReader(args.bag) as bag, cli_session("bag_play") as cli:
+    with BagReader(bag_dir) as bag, cli_session("bag_play") as cli:
         topics = bag.topics()
         wanted = set(args.topics) if args.topics else set(topics)
         unknown = sorted(wanted - set(topics))
@@ -165,7 +187,7 @@ def _play(args: argparse.Namespace) -> int:
             try:
                 publishers[name] = cli.node.create_publisher(msg_class, name, _play_qos(info))
             except Exception as exc:  # a damaged metadata.yaml: an invalid name or QoS
-                raise BagError(f"the bag at {args.bag!r} has topic {name!r}, which cannot be "
+                raise BagError(f"the bag at {str(bag_dir)!r} has topic {name!r}, which cannot be "
                                f"published ({type(exc).__name__}: {exc})") from exc
         clock_pub = cli.node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers:
@@ -232,22 +254,34 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def seconds(ns: int) -> str:
+    """``ns`` nanoseconds as seconds with all nine digits, exactly (no float rounding)."""
+    sign = "-" if ns < 0 else ""
+    whole, frac = divmod(abs(ns), 1_000_000_000)
+    return f"{sign}{whole}.{frac:09d}"
+
+
 def _info(args: argparse.Namespace) -> int:
-    with BagReader(args.bag) as bag:
+    bag_dir = resolve_bag(args.bag)
+    with BagReader(bag_dir) as bag:
         topics = bag.topics()
-        files = sorted(p for p in Path(args.bag).iterdir() if p.suffix in (".mcap", ".db3"))
+        files = sorted(p for p in bag_dir.iterdir() if p.suffix in STORAGE_SUFFIXES)
         size = sum(p.stat().st_size for p in files)
-        start, end = (bag.start_time, bag.end_time) if bag.message_count else (0, 0)
+        # rosbags' end_time is 1 ns after the last message; ros2 bag info shows the span from
+        # the first message to the last (metadata.yaml's duration)
+        start, end = (bag.start_time, bag.end_time - 1) if bag.message_count else (0, 0)
 
         def stamp(ns: int) -> str:
-            when = datetime.fromtimestamp(ns / 1e9, tz=UTC).strftime("%b %d %Y %H:%M:%S.%f")
-            return f"{when} ({ns / 1e9:.9f})"
+            when = datetime.fromtimestamp(ns // 1_000_000_000, tz=UTC).strftime(
+                "%b %d %Y %H:%M:%S")
+            return f"{when}.{ns % 1_000_000_000:09d} ({seconds(ns)})"
 
         lines = [
             f"Files:             {', '.join(p.name for p in files)}",
             f"Bag size:          {size / 1024:.1f} KiB",
             f"Storage id:        {bag.storage}",
-            f"Duration:          {(end - start) / 1e9:.9f}s",
+            # ros2 bag info's format: seconds with nine digits, the exact nanosecond count
+            f"Duration:          {seconds(end - start)}s",
             f"Start:             {stamp(start)}",
             f"End:               {stamp(end)}",
             f"Messages:          {bag.message_count}",
@@ -270,7 +304,10 @@ def register(sub: SubParsers) -> None:
     p.add_argument("--include-hidden-topics", action="store_true", help="with -a: hidden too")
     p.add_argument("-o", "--output", help="bag directory (must not exist)")
     p.add_argument("-s", "--storage", choices=["mcap", "sqlite3"], default="mcap")
-    p.add_argument("-d", "--max-duration", type=float, default=None, help="stop after (s)")
+    p.add_argument("--stop-after", type=float, default=None, metavar="S",
+                   help="close the bag S seconds after its first message (armctl's option)")
+    p.add_argument("-d", "--max-bag-duration", type=float, default=None, metavar="S",
+                   help="ros2's: split the bag every S seconds (not supported: refused)")
     p.add_argument("--type", action="append", metavar="TOPIC:TYPE",
                    help="subscribe at once, without waiting for a publisher (armctl extra), "
                    "e.g. /joint_states:sensor_msgs/msg/JointState")
