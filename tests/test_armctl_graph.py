@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -73,7 +74,7 @@ def observer() -> Iterator[Observer]:
         obs.close()
 
 
-def _start_graph(nodes: Nodes, tmp_path: object) -> None:
+def _start_graph(nodes: Nodes, tmp_path: Path) -> None:
     nodes.start("sim", "arm_sim", "sim_node")
     nodes.start("swingup", "arm_controller", "swingup", "torque_limits:=[30.0, 40.0]")
     nodes.start("server", "arm_analysis", "controllability_server")
@@ -84,7 +85,7 @@ def _start_graph(nodes: Nodes, tmp_path: object) -> None:
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_lists_are_complete_twenty_times_in_a_row(nodes: Nodes, observer: Observer,
-                                                  tmp_path: object,
+                                                  tmp_path: Path,
                                                   ros_env: dict[str, str]) -> None:
     _start_graph(nodes, tmp_path)
     deadline = time.monotonic() + 120
@@ -147,3 +148,16 @@ def test_a_wrong_type_is_named_at_once(nodes: Nodes, ros_env: dict[str, str]) ->
     right = armctl("service", "call", "/sim_node/pause", "std_srvs/srv/SetBool",
                       "{data: false}", "--timeout", "30")
     assert right.returncode == 0 and "SetBool_Response(success=True" in right.stdout, right
+
+
+@pytest.mark.timeout(300)
+def test_launch_says_which_timeout_ended_it(ros_env: dict[str, str], tmp_path: Path) -> None:
+    done = subprocess.run([*ARMCTL, "launch", "arm_bringup", "swingup", "--out",
+                           str(tmp_path / "run"), "--timeout", "4"], env=ros_env, text=True,
+                          capture_output=True, timeout=240)
+    ended = [line for line in done.stdout.splitlines()
+             if line.startswith("armctl launch: ") and " in all" in line]
+    assert ended, done.stdout + done.stderr
+    # the wall time includes starting and stopping: it must not read as the timeout itself
+    assert ended[0].startswith("armctl launch: --timeout 4 s reached; "), ended
+    assert ended[0].endswith(" s in all, starting and stopping included"), ended

@@ -161,7 +161,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
             first = group.wait_any(timeout_s)
             code = None if first is None else group.returncodes()[first]
             if first is None:
-                outcome = "timeout"
+                outcome = f"--timeout {timeout_s:g} s reached"
             elif first == ender and code == 0:
                 outcome = "recorder finished"
             else:
@@ -177,7 +177,9 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     for log in logs:
         log.close()
     wall = time.monotonic() - started
-    print(f"armctl launch: {outcome} after {wall:.1f} s", flush=True)
+    # The wall time includes starting and stopping the nodes: not the --timeout itself.
+    print(f"armctl launch: {outcome}; {wall:.1f} s in all, starting and stopping included",
+          flush=True)
     if not (bag_dir / "metadata.yaml").exists():
         print(f"armctl launch: no bag was written; see {out / 'logs'}", flush=True)
         return 1

@@ -15,6 +15,7 @@ Unknown names raise ``UnknownTypeError`` (a ``ValueError``: ``armctl`` exits 2).
 from __future__ import annotations
 
 import importlib
+import os
 import re
 from typing import Any
 
@@ -44,9 +45,13 @@ def _load(name: str, kind: str) -> Any:
     try:
         module = importlib.import_module(f"{package}.{kind}")
     except ImportError as exc:
+        # Only an empty AMENT_PREFIX_PATH means nothing was sourced; otherwise the package is
+        # simply not there (e.g. tf2_msgs, which has no wheel).
+        hint = "" if os.environ.get("AMENT_PREFIX_PATH") else (
+            " (AMENT_PREFIX_PATH is empty: source the workspace's install/setup.bash)")
         raise UnknownTypeError(
-            f"unknown {what} type {full!r}: no interface package {package!r} is installed "
-            "(is the workspace sourced?)"
+            f"unknown {what} type {full!r}: the interface package {package} is not "
+            f"installed{hint}"
         ) from exc
     cls = getattr(module, type_name, None)
     if cls is None or not isinstance(cls, type):

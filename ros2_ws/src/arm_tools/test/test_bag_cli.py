@@ -166,7 +166,8 @@ def test_play_skips_a_topic_whose_type_is_not_installed(tmp_path: Path, spawn: A
     assert code == 0, err
     assert [yaml.safe_load(d)["data"] for d in out.split("---\n") if d.strip()] == list("01234")
     code, _out, err = play.finish(timeout=30)
-    assert code == 0 and "skipping /tf" in err and "tf2_msgs" in err, err
+    assert code == 0 and "skipping /tf" in err, err
+    assert "the interface package tf2_msgs is not installed" in err and "sourced" not in err
     asked = run(armctl("bag", "play", str(bag_dir), "--topics", "/tf"))
     assert asked.returncode == 2 and "tf2_msgs/msg/TFMessage" in asked.stderr, asked.stderr
 

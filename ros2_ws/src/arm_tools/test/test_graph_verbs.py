@@ -130,6 +130,9 @@ def test_run_finds_the_workspace_executables(armctl: Any, run: Any) -> None:
 
     found = executables("arm_sim")
     assert "sim_node" in found and found["sim_node"].parts[-3:] == ("lib", "arm_sim", "sim_node")
+    bare = run(armctl("run", "arm_sim"))  # no executable: say which there are
+    assert bare.returncode == 2
+    assert "armctl: error: armctl run arm_sim needs an executable: sim_node" in bare.stderr
 
 
 def test_topic_type_info_and_bw(spawn: Any, probe: Any, armctl: Any, run: Any) -> None:

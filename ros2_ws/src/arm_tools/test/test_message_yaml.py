@@ -12,6 +12,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 
+def test_an_unsourced_shell_is_told_to_source(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("AMENT_PREFIX_PATH", "")
+    with pytest.raises(UnknownTypeError, match="AMENT_PREFIX_PATH is empty: source"):
+        get_message("foo_msgs/msg/Nope")
+
+
 def test_type_lookup() -> None:
     assert get_message("sensor_msgs/msg/JointState") is JointState
     assert get_message("sensor_msgs/JointState") is JointState
@@ -19,8 +25,9 @@ def test_type_lookup() -> None:
     assert type_name_of(JointState()) == "sensor_msgs/msg/JointState"
     assert normalize_type_name("arm_interfaces/Controllability", "srv") == (
         "arm_interfaces/srv/Controllability")
-    with pytest.raises(UnknownTypeError, match="no interface package 'foo_msgs'"):
-        get_message("foo_msgs/msg/Nope")
+    with pytest.raises(UnknownTypeError,
+                       match=r"the interface package foo_msgs is not installed$"):
+        get_message("foo_msgs/msg/Nope")  # plainly: no "is the workspace sourced?" guess
     with pytest.raises(UnknownTypeError, match="std_msgs has no msg Nope"):
         get_message("std_msgs/msg/Nope")
     with pytest.raises(UnknownTypeError, match="invalid message type name 'a/b/c/d'"):

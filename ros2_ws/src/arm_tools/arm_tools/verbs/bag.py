@@ -182,7 +182,8 @@ def _play(args: argparse.Namespace) -> int:
                     raise
                 # rclpy needs the type's package to publish even raw bytes; the graph's /tf
                 # (tf2_msgs, no wheel here) is played wherever tf2_msgs is installed.
-                print(f"armctl bag play: skipping {name}: {exc}", file=sys.stderr, flush=True)
+                print(f"armctl bag play: skipping {name}: {exc} (rclpy publishes a topic only "
+                      "with its type's package)", file=sys.stderr, flush=True)
                 continue
             try:
                 publishers[name] = cli.node.create_publisher(msg_class, name, _play_qos(info))

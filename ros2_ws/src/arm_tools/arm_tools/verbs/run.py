@@ -24,7 +24,12 @@ from pathlib import Path
 from ament_index_python.packages import PackageNotFoundError as AmentPackageNotFound
 from ament_index_python.packages import get_package_prefix
 
-from arm_tools.errors import ExecutableNotFoundError, PackageNotFoundError, RosArgsError
+from arm_tools.errors import (
+    ExecutableNotFoundError,
+    PackageNotFoundError,
+    RosArgsError,
+    UsageError,
+)
 from arm_tools.verbs.cli_node import SubParsers
 
 
@@ -76,6 +81,10 @@ def check_ros_args(args: list[str]) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.executable is None:
+        found = executables(args.package)
+        raise UsageError(f"armctl run {args.package} needs an executable: "
+                         f"{', '.join(found) or 'the package has none'}")
     argv = command_line(args.package, args.executable, list(args.argv))
     check_ros_args(list(args.argv))
     if args.prefix:
@@ -91,6 +100,7 @@ def register(sub: SubParsers) -> None:
     parser.add_argument("--prefix", default=None,
                         help="prefix command, e.g. 'gdb -ex run --args' (as ros2 run)")
     parser.add_argument("package")
-    parser.add_argument("executable")
+    parser.add_argument("executable", nargs="?", default=None,
+                        help="without it: the package's executables")
     parser.add_argument("argv", nargs=argparse.REMAINDER, help="arguments, e.g. --ros-args ...")
     parser.set_defaults(func=_run)
