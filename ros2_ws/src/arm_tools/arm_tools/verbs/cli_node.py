@@ -25,8 +25,9 @@ Discovery (``settled_graph``): a new participant learns of the others one at a t
 0.1-3.8 s after it started (measured on this machine, Fast DDS with LOCALHOST discovery, 48
 runs against 3-4 running nodes; graceful shutdowns vanish at once, a SIGKILLed node after its
 20 s lease), with silences of up to 2.8 s between two arrivals. So a list waits until the
-graph has been quiet for ``DISCOVERY_QUIET_S`` and at least ``DISCOVERY_MIN_S`` have passed
-since its node was created, at most ``DISCOVERY_MAX_S``; a lookup (``node info``, ``topic
+graph (its visible part: other armctl runs' hidden nodes come and go) has been quiet for
+``DISCOVERY_QUIET_S`` and at least ``DISCOVERY_MIN_S`` have passed since its node was
+created, at most ``DISCOVERY_MAX_S``; a lookup (``node info``, ``topic
 type``, ...) ends sooner, once what it looks for is there and quiet.
 """
 
@@ -44,6 +45,7 @@ import rclpy
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from arm_tools.errors import UsageError
 from arm_tools.node_main import SLICE_S, StopRequest, init, make_executor, stop_on_signals
@@ -73,6 +75,13 @@ class GraphView:
     def node_names(self) -> set[str]:
         """Fully qualified names (``/ns/name``)."""
         return {f"{ns.rstrip('/')}/{name}" for ns, name in self.nodes}
+
+    def visible(self) -> tuple[frozenset[tuple[str, str]], dict[str, tuple[str, ...]],
+                               dict[str, tuple[str, ...]]]:
+        """Without hidden nodes, topics and services: other armctl runs come and go."""
+        return (frozenset((ns, n) for ns, n in self.nodes if not n.startswith("_")),
+                {t: v for t, v in self.topics.items() if not topic_or_service_is_hidden(t)},
+                {s: v for s, v in self.services.items() if not topic_or_service_is_hidden(s)})
 
 
 @dataclass
@@ -128,8 +137,9 @@ class CliSession:
                 break
             self.executor.spin_once(timeout_sec=_POLL_S)
             latest = GraphView.of(self.node)
-            if latest != view:
-                view, changed = latest, time.monotonic()
+            if latest.visible() != view.visible():
+                changed = time.monotonic()
+            view = latest
         return view
 
     def sleep(self, seconds: float) -> bool:
