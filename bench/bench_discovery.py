@@ -3,8 +3,9 @@
     ROS_DOMAIN_ID=91 python bench/bench_discovery.py [--trials 20]
 
 Starts sim_node, swingup, controllability_server and the graph recorder (each its own process,
-in ``ROS_DOMAIN_ID``, LOCALHOST discovery unless set). A long-lived observer in this process
-takes what it sees, once settled, as the graph. Then, ``--trials`` times:
+in ``ROS_DOMAIN_ID`` or else one of 100..229, LOCALHOST discovery unless set). A long-lived
+observer in this process takes what it sees, once settled, as the graph. Then, ``--trials``
+times:
 
 1. a fresh participant (a new rclpy context here) polls every 20 ms: when it first sees each
    node, and when it first sees everything (nodes, topics and services with their types);
@@ -107,7 +108,9 @@ def main() -> int:
     args = parser.parse_args()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE=env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
+    # the user's domain, else one of 100..229 as bench_graph picks them (0 is interactive use)
+    env.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 130))
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
     work = Path(tempfile.mkdtemp(prefix="bench_discovery_"))
     procs = []
     observer = Participant(f"_observer_{os.getpid()}")
