@@ -45,6 +45,5 @@ def test_a_directory_that_is_not_a_bag_is_named_so(episode_bag: Path, tmp_path: 
     done = subprocess.run([*ARMCTL, "bag", verb, str(episode_bag.parent),
                            *_extra(verb, tmp_path)], env=ros_env, capture_output=True,
                           text=True, timeout=300)
-    assert done.returncode == 2, done.stderr
-    assert (f"armctl: error: '{episode_bag.parent}' is not a bag, but holds one: "
-            f"{episode_bag}") in done.stderr
+    assert done.returncode == 2 and done.stderr.startswith("armctl: error: "), done.stderr
+    assert f"'{episode_bag.parent}' is not a bag, but holds one: {episode_bag}" in done.stderr

@@ -41,6 +41,7 @@ from typing import IO, Any
 
 import numpy as np
 from arm_tools.bag_paths import resolve_bag
+from arm_tools.errors import BagError
 from numpy.typing import NDArray
 
 from .bag_io import JOINT_STATE_TYPE, JOINT_STATES, STATUS, STATUS_TYPE
@@ -404,7 +405,10 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
     suffix = out.suffix.lower()
     if suffix not in SUFFIXES:
         raise AnimateError(f"--out must end in .gif or .mp4 (got {str(out)!r})")
-    bag = resolve_bag(bag)  # the bag directory, its metadata.yaml or a storage file
+    try:
+        bag = resolve_bag(bag)  # the bag directory, its metadata.yaml or a storage file
+    except (BagError, FileNotFoundError) as exc:
+        raise AnimateError(f"BAG: {exc}") from exc
     scan = scan_bag(bag)
     geometry = (geometry_from_urdf(scan.urdf) if scan.urdf is not None
                 else geometry_from_model(model))

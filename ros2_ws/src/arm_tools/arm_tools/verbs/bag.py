@@ -158,11 +158,11 @@ def _play_qos(info: TopicInfo) -> QoSProfile:
 
 
 def _play(args: argparse.Namespace) -> int:
-    bag_dir = resolve_bag(args.bag)
     if args.rate <= 0:
         raise UsageError(f"--rate must be positive, got {args.rate}")
     if args.clock < 0:
         raise UsageError(f"--clock must be a rate >= 0 Hz, got {args.clock}")
+    bag_dir = resolve_bag(args.bag)
     with BagReader(bag_dir) as bag, cli_session("bag_play") as cli:
         topics = bag.topics()
         wanted = set(args.topics) if args.topics else set(topics)
