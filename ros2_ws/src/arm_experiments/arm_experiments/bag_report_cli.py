@@ -15,6 +15,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from arm_tools.bag_paths import resolve_bag
+
 from arm_experiments.bag_report import HEADLINE
 from arm_experiments.options import add_model_option, add_torque_limit_option, torque_limits
 
@@ -28,9 +30,7 @@ def _report(args: argparse.Namespace) -> int:
     from arm_experiments.bag_report import report
     from arm_experiments.episode import write_json
 
-    bag = Path(args.bag)
-    if not (bag / "metadata.yaml").exists():
-        raise FileNotFoundError(f"no rosbag2 bag at {str(bag)!r} (metadata.yaml missing)")
+    bag = resolve_bag(args.bag)  # the bag directory, its metadata.yaml or a storage file
     model = ArmModel.from_source(args.model)
     limits = torque_limits(args.torque_limit, model)
     out = Path(args.out) if args.out else bag.parent / f"{bag.name}_report"
@@ -54,7 +54,7 @@ def add_report(verbs: Any) -> None:
     """Add ``report`` to the sub-parsers of ``armctl bag`` (an ``armctl.bag_verbs`` entry)."""
     p = verbs.add_parser("report", help="metrics and plots (energy, angles, torques, mode "
                          "timeline) of a bag of the arm graph")
-    p.add_argument("bag", help="bag directory")
+    p.add_argument("bag", help="bag directory (or its .mcap/.db3 file)")
     add_model_option(p)
     add_torque_limit_option(p, "plant limits, for the saturated fraction")
     p.add_argument("--out", default=None, help="output directory (default BAG_report/)")
