@@ -32,7 +32,12 @@ from pathlib import Path
 
 import numpy as np
 from arm_controller.lai2011 import Lai2011Controller
-from arm_controller.registry import controller_names, make_batch_law, make_controller
+from arm_controller.registry import (
+    controller_class,
+    controller_names,
+    make_batch_law,
+    make_controller,
+)
 from arm_controller.torque_limited import store as plans
 from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
 from arm_experiments.sweep import simulate_batch
@@ -111,11 +116,11 @@ LIMITS = (30.0, 40.0)
 
 
 def bench_controllers(model: ArmModel, seconds: float) -> list[tuple[str, float, float]]:
-    """Headless episode RTF of every registered controller, Table 1 at 30 / 40 N m from the
+    """Headless episode RTF of every registered swing-up law, Table 1 at 30 / 40 N m from the
     paper's x0 (controller built before the loop: planning is not timed): on the wall clock
     and per CPU second of this process (without the other processes' load)."""
     rows = []
-    for name in controller_names():
+    for name in [n for n in controller_names() if controller_class(n).swing_up]:
         ctrl = make_controller(name, model, None, LIMITS)
         cpu = time.process_time()
         result = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds),
