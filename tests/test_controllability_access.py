@@ -16,7 +16,7 @@ import pytest
 import yaml
 from arm_model import ArmParameters
 from arm_model.parameters import Link
-from arm_model.presets import preset_path
+from arm_model.presets import preset_names, preset_path
 
 from tests.conftest import Nodes
 
@@ -84,8 +84,8 @@ def test_peer_cannot_read_files_and_limits_hold(nodes: Nodes, ros_env: dict[str,
     for fragment in (SECRET, "token", "root:", "PATH=", "ROS_DOMAIN_ID="):
         assert fragment not in text, fragment
     assert SECRET not in nodes.log("server")      # nor in its log (/rosout is public too)
-    known = ("; known: ['chen2007_table1', 'lai2011_table1', 'lai2011_table2', 'five', "
-             "'mine', 'secret', 'slow4']")
+    # the shipped presets (independent of how many there are), then the models directory's
+    known = f"; known: {[*preset_names(), 'five', 'mine', 'secret', 'slow4']}"
     for probe, reply in zip(probes[:5], by_probe, strict=False):
         # The same answer whether the file exists, is readable or is a directory; long names
         # are cut.
