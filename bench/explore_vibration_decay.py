@@ -85,7 +85,7 @@ def run(model: FlexibleArmModel, law: VibrationLQR | VibrationLQRRigid, q: Array
 
 
 def swingup(duration: float = 30.0, dt: float = 1e-3) -> None:
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_model import ArmModel
 
     model = FlexibleArmModel.from_preset("lai2011_table1_flexible3")

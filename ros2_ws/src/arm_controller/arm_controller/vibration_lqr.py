@@ -64,7 +64,9 @@ from arm_model.errors import ArmModelError
 from arm_model.flexible import FlexibleArmModel
 from numpy.typing import ArrayLike
 
-from .base import Array, Controller, ControllerError, ControllerStatus, register_controller
+from arm_controller.errors import ControllerError
+from arm_controller.interface import Array, Controller, ControllerStatus
+from arm_controller.registry import register_controller
 
 #: relative size of |w^H B| below which a mode counts as unreachable at first order
 PBH_TOLERANCE = 1e-9

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from arm_controller.base import ControllerError, controller_class, make_controller
+from arm_controller.errors import ControllerError
+from arm_controller.registry import controller_class, make_controller
 from arm_controller.vibration_lqr import VibrationLQR, VibrationLQRRigid, reduced_model
 from arm_model import ArmModel
 from arm_model.flexible import FlexibleArmModel

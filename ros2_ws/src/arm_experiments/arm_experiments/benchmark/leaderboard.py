@@ -1,7 +1,7 @@
 """``armctl benchmark leaderboard``: nominal metrics and robustness of every registered controller.
 
-Entries: every swing-up law of ``base.controller_names()`` (``Controller.swing_up``) with its
-default parameters, except that
+Entries: every swing-up law of ``registry.controller_names()`` (``Controller.swing_up``) with
+its default parameters, except that
 ``lai2011`` appears twice, as printed (``policy: paper``) and latched (``policy: latched``).
 For each entry: one nominal episode (``episode.simulate`` from the paper's x0, the preset's
 torque limits, ``spec.duration``) scored with :mod:`.metrics` (double_pendulum's metric set
@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from arm_controller.base import controller_class, controller_names, make_controller
 from arm_controller.regions import RegionParameters, in_balance_region
+from arm_controller.registry import controller_class, controller_names, make_controller
 from arm_model import ArmModel
 
 from ..episode import EpisodeConfig, PlantOptions, simulate
