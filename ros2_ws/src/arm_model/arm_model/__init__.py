@@ -5,6 +5,7 @@ from .errors import (
     ArmModelError,
     EquilibriumError,
     ParameterError,
+    PlantError,
     PresetNotFoundError,
     StateError,
 )
@@ -12,6 +13,7 @@ from .flexible import FlexibleArmModel, Partition, all_flexible, uniform_flexibl
 from .integrators import rk4_step, simulate_reference, simulate_rk4, wrap_angle, wrap_state
 from .model import ArmModel
 from .parameters import ArmParameters, FlexibleLink, Link
+from .plant import Plant, PlantBatch, PlantConfig
 from .presets import load_model_source, load_preset, preset_names
 
 __all__ = [
@@ -25,6 +27,10 @@ __all__ = [
     "Link",
     "ParameterError",
     "Partition",
+    "Plant",
+    "PlantBatch",
+    "PlantConfig",
+    "PlantError",
     "PresetNotFoundError",
     "StateError",
     "all_flexible",

@@ -19,3 +19,7 @@ class StateError(ArmModelError):
 
 class EquilibriumError(ArmModelError):
     """A configuration cannot be held: gravity loads a passive joint."""
+
+
+class PlantError(ArmModelError):
+    """A plant setting (``arm_model.plant.PlantConfig``) is out of range (the message names it)."""

@@ -31,7 +31,7 @@ import functools
 import math
 import types
 from collections.abc import Callable, Sequence
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -39,7 +39,15 @@ from . import _jit
 from ._jit import kernel, parallel_kernel, prange
 from ._typing import Array
 from .errors import ParameterError
-from .model import ArmModel
+from .rigid import ChainCoefficients
+
+
+class ChainModel(Protocol):
+    """What the kernels need of a model (``ArmModel``, which uses this module for its 3-link
+    fast path): the joint count and the chain coefficients."""
+
+    n: int
+    coefficients: ChainCoefficients
 
 # Scalars or numpy arrays: the formulas below are written once for both.
 Num = Any
@@ -63,7 +71,7 @@ class Coefficients3(NamedTuple):
     f3: float
 
     @classmethod
-    def from_model(cls, model: ArmModel) -> Coefficients3:
+    def from_model(cls, model: ChainModel) -> Coefficients3:
         if model.n != 3:
             raise ParameterError(f"model.n must be 3 for the closed-form chain (got {model.n})")
         c = model.coefficients
@@ -448,7 +456,7 @@ State = tuple[float, float, float, float, float, float]
 class Chain3:
     """Forward dynamics and RK4 of one 3-link model, on floats and on arrays."""
 
-    def __init__(self, model: ArmModel) -> None:
+    def __init__(self, model: ChainModel) -> None:
         self.coefficients = Coefficients3.from_model(model)
         self._acc = make_accelerations(self.coefficients)
         self._acc_array = make_accelerations(self.coefficients, np.cos, np.sin)

@@ -5,15 +5,12 @@ State layout everywhere: x = [q, dq] with shape (..., 2N).
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import fast3, rigid
 from ._typing import Array
-from .fast3 import Chain3
 from .model import ArmModel, as_state
 
 
@@ -31,52 +28,15 @@ def wrap_state(x: ArrayLike, n: int) -> Array:
 
 
 def state_derivative(model: ArmModel, x: Array, tau: Array) -> Array:
-    """dx/dt = [dq, ddq] for a validated full torque (..., N).
-
-    Three-link chains take the written-out kernel of ``fast3`` (same equations, fewer array
-    passes); other chains the general algorithm of ``rigid``.
-    """
-    n = model.n
-    if n == 3:
-        ddq = _chain3(model).accelerations_array(x[..., :3], x[..., 3:], tau)
-    else:
-        ddq = rigid.accelerations(model.coefficients, x[..., :n], x[..., n:], tau)
-    return np.concatenate([x[..., n:], ddq], axis=-1)
-
-
-_CHAIN3_CACHE: weakref.WeakKeyDictionary[ArmModel, Chain3] = weakref.WeakKeyDictionary()
-
-
-def _chain3(model: ArmModel) -> Chain3:
-    chain = _CHAIN3_CACHE.get(model)
-    if chain is None:
-        chain = _CHAIN3_CACHE[model] = Chain3(model)
-    return chain
+    """dx/dt = [dq, ddq] for a validated full torque (..., N): ``model.state_derivative``."""
+    return model.state_derivative(x, tau)
 
 
 def rk4_step(model: ArmModel, x: ArrayLike, tau: ArrayLike, dt: float) -> Array:
-    """One classical RK4 step of length dt with tau held constant over the step (ZOH).
-
-    x: (..., 2N) state; tau: (..., N) full torque (0 on passive joints). Batched. Three-link
-    chains run the compiled kernel ``fast3.rollout`` when numba is installed (same equations,
-    results equal to rounding), otherwise the numpy path below.
-    """
-    xs = as_state(x, 2 * model.n, "x")
-    t = model.check_torque(tau)
-    if not dt > 0 or not np.isfinite(dt):
-        raise ValueError(f"dt must be a finite positive step in s (got {dt})")
-    if model.n == 3 and fast3.COMPILED and xs.dtype == np.float64 and t.dtype == np.float64:
-        # The compiled kernel of the same equations (fast3.rk4), batch spread over the cores.
-        shape = np.broadcast_shapes(xs.shape[:-1], t.shape[:-1])
-        flat = np.broadcast_to(xs, (*shape, 6)).reshape(-1, 6)
-        torque = np.broadcast_to(t, (*shape, 3)).reshape(-1, 3)
-        out = fast3.rollout(_chain3(model).coefficients, flat, torque, dt, 1)
-        return out.reshape(*shape, 6)
-    k1 = state_derivative(model, xs, t)
-    k2 = state_derivative(model, xs + 0.5 * dt * k1, t)
-    k3 = state_derivative(model, xs + 0.5 * dt * k2, t)
-    k4 = state_derivative(model, xs + dt * k3, t)
-    return xs + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    """One classical RK4 step of length dt with tau held constant over the step (ZOH):
+    ``model.rk4_step`` (x: (..., 2N) state; tau: (..., N) full torque, 0 on passive joints;
+    batched; three-link chains run the compiled kernel when numba is installed)."""
+    return model.rk4_step(x, tau, dt)
 
 
 def simulate_rk4(model: ArmModel, x0: ArrayLike, duration: float, dt: float,

@@ -12,19 +12,27 @@ Call forms::
     F, Gin = model.control_affine(q, dq)     # Lai 2011 eq. (6): ddq = F + Gin @ tau_active
     A, B = model.linearize()                 # about the upright; or (q_eq, dq_eq, tau_eq)
     tau_hold = model.holding_torque(q)       # EquilibriumError if a passive joint is loaded
+    model.state_size                         # 2N: x = [q, dq]
+    dx = model.state_derivative(x, tau); x1 = model.rk4_step(x, tau, dt)   # (..., 2N), batched
+    h = model.stable_step(damping)           # largest stable RK4 step for a joint damping
+    other = model.with_parameters(params)    # the same kind of model, other parameters
+
+The last four are what the plant (``arm_model.plant``) asks of a model; a flexible arm's model
+answers them with its own state (joints and modes) and step rule.
 
 Angles in rad, SI units. Every method broadcasts over leading batch axes (no Python loop).
 """
 
 from __future__ import annotations
 
+import weakref
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import rigid
+from . import fast3, rigid
 from ._typing import Array
 from .errors import EquilibriumError, StateError
 from .parameters import ArmParameters
@@ -33,6 +41,12 @@ from .presets import load_model_source, load_preset
 # Complex-step differentiation: f'(x) = Im f(x + i h) / h has no subtractive cancellation, so
 # the derivative is exact to rounding for any h this small.
 _COMPLEX_STEP = 1e-30
+#: RK4 is stable on the negative real axis up to dt * rate = 2.785; the plant keeps a margin
+RK4_REAL_AXIS_LIMIT = 2.5
+
+# Each 3-link model's closed-form kernels (fast3), built on first use. Kept out of the
+# instance so that a model pickles (Dask) without the numba-bound functions.
+_CHAIN3: weakref.WeakKeyDictionary[ArmModel, fast3.Chain3] = weakref.WeakKeyDictionary()
 
 
 def as_state(value: ArrayLike, n: int, name: str) -> Array:
@@ -196,6 +210,80 @@ class ArmModel:
         b = np.zeros((2 * n, len(self.active_joints)))
         b[n:, :] = np.linalg.inv(rigid.mass_matrix(c, q0))[:, self.active_index]
         return a, b
+
+    # -- time stepping (what the plant asks of a model) -------------------------------------
+    @property
+    def state_size(self) -> int:
+        """Length of the state x = [q1..qN, dq1..dqN]."""
+        return 2 * self.n
+
+    def chain3(self) -> fast3.Chain3:
+        """The closed-form 3-link kernels of this model (``fast3``; N = 3 only)."""
+        chain = _CHAIN3.get(self)
+        if chain is None:
+            chain = _CHAIN3[self] = fast3.Chain3(self)
+        return chain
+
+    def state_derivative(self, x: Array, tau: Array) -> Array:
+        """dx/dt = [dq, ddq] (Lai 2011 eq. (1)) for a validated x (..., 2N) and full torque
+        (..., N). Three-link chains take the written-out kernel of ``fast3`` (same equations,
+        fewer array passes); other chains the general algorithm of ``rigid``."""
+        n = self.n
+        if n == 3:
+            ddq = self.chain3().accelerations_array(x[..., :3], x[..., 3:], tau)
+        else:
+            ddq = rigid.accelerations(self.coefficients, x[..., :n], x[..., n:], tau)
+        return np.concatenate([x[..., n:], ddq], axis=-1)
+
+    def rk4_step(self, x: ArrayLike, tau: ArrayLike, dt: float, *,
+                 external: bool = False) -> Array:
+        """One classical RK4 step of length dt with tau held constant over the step (ZOH).
+
+        x: (..., 2N) state; tau: (..., N) full torque, 0 on passive joints unless
+        ``external`` (then tau is any generalized joint torque: the plant adds external
+        pulses on passive joints too). Batched. Three-link chains run the compiled kernel
+        ``fast3.rollout`` when numba is installed (same equations, results equal to
+        rounding), otherwise the numpy path below.
+        """
+        xs = as_state(x, 2 * self.n, "x")
+        t = as_state(tau, self.n, "tau") if external else self.check_torque(tau)
+        if not dt > 0 or not np.isfinite(dt):
+            raise ValueError(f"dt must be a finite positive step in s (got {dt})")
+        if self.n == 3 and fast3.COMPILED and xs.dtype == np.float64 and t.dtype == np.float64:
+            # The compiled kernel of the same equations (fast3.rk4), batch spread over the cores.
+            shape = np.broadcast_shapes(xs.shape[:-1], t.shape[:-1])
+            flat = np.broadcast_to(xs, (*shape, 6)).reshape(-1, 6)
+            torque = np.broadcast_to(t, (*shape, 3)).reshape(-1, 3)
+            out = fast3.rollout(self.chain3().coefficients, flat, torque, dt, 1)
+            return out.reshape(*shape, 6)
+        k1 = self.state_derivative(xs, t)
+        k2 = self.state_derivative(xs + 0.5 * dt * k1, t)
+        k3 = self.state_derivative(xs + 0.5 * dt * k2, t)
+        k4 = self.state_derivative(xs + dt * k3, t)
+        return xs + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    def stable_step(self, damping: ArrayLike) -> float:
+        """The largest RK4 step (s) for which a linear joint damping ``damping`` (N m s/rad
+        per joint, e.g. the slope f_c / eps of regularized Coulomb friction) stays inside RK4's
+        stability interval: dt * lambda_max(M(q)^-1 diag(damping)) <= 2.5 (the real-axis
+        limit is 2.785), M sampled over q2, q3 in [-pi, pi] (M does not depend on q1). inf
+        when the damping is zero."""
+        rates = as_state(damping, self.n, "damping")
+        if not np.any(rates):
+            return float("inf")
+        grid = np.linspace(-np.pi, np.pi, 25)
+        q = np.zeros((grid.size ** 2, self.n))
+        if self.n >= 2:
+            q[:, 1] = np.repeat(grid, grid.size)
+        if self.n >= 3:
+            q[:, 2] = np.tile(grid, grid.size)
+        inverse = np.linalg.inv(self.mass_matrix(q))
+        rate = float(np.max(np.linalg.eigvals(inverse * rates[None, None, :]).real))
+        return RK4_REAL_AXIS_LIMIT / rate
+
+    def with_parameters(self, params: ArmParameters) -> ArmModel:
+        """The same kind of model with other parameters (the plant's mismatch)."""
+        return ArmModel(params)
 
     # -- helpers ---------------------------------------------------------------------------
     def torque_limits(self) -> Array:
