@@ -151,12 +151,14 @@ def parts(repeat: int = 3000) -> dict[str, float]:
     from arm_bringup.recorder_core import CLOCK, COMMANDS, JOINT_STATES, Orderer
     from arm_controller.base import make_controller
     from arm_model import ArmModel
-    from arm_sim.plant import Plant, SimConfig
+    from arm_sim.parameters import plant_config, read, sim_settings
+    from arm_sim.schedule import SimulatedArm
     from arm_tools.bag import BagWriter
     from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, JointStateEncoder
 
     model = ArmModel.from_source("lai2011_table1")
-    plant = Plant(model, SimConfig(torque_limits=(30.0, 40.0)))
+    values = read({"torque_limits": [30.0, 40.0]})
+    sim = SimulatedArm(model, plant_config(values, model), sim_settings(values, model))
     names = ["joint1", "joint2", "joint3"]
     enc, dec, codec = JointStateEncoder(names), JointStateDecoder(names), Float64ArrayCodec()
     ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
@@ -169,10 +171,10 @@ def parts(repeat: int = 3000) -> dict[str, float]:
         return (time.perf_counter() - start) / repeat * 1e6
 
     out: dict[str, float] = {}
-    out["sim: plant.step (RK4, watchdog, saturation)"] = timed(plant.step)
-    state = enc.encode(plant.t_ns, *plant.measurement(), plant.applied)
+    out["sim: plant.step (RK4, watchdog, saturation)"] = timed(sim.step)
+    state = enc.encode(sim.t_ns, *sim.measurement(), sim.plant.applied)
     out["sim: encode JointState"] = timed(
-        lambda: enc.encode(plant.t_ns, *plant.measurement(), plant.applied))
+        lambda: enc.encode(sim.t_ns, *sim.measurement(), sim.plant.applied))
     t, q, dq = dec.decode(state) or (0.0, [], [])
     out["swingup: decode JointState"] = timed(lambda: dec.decode(state))
     out["swingup: lai2011 compute"] = timed(lambda: ctrl.compute(t, np.array(q), np.array(dq)))

@@ -15,8 +15,10 @@ Services
 /joint_states goes out pre-serialized and commands are read from raw samples
 (:mod:`arm_tools.wire`): a message object per step costs more than the step. On the way out
 (SIGINT/SIGTERM) a statistics line is logged: steps/s, real-time factor, late and skipped
-periods, state -> command latency. Everything that is not message translation lives in
-:mod:`arm_sim.plant`.
+periods, state -> command latency. Everything that is not message translation lives
+elsewhere: the parameters in :mod:`arm_sim.parameters` (one table; every plant option of
+``arm_model.plant.PlantConfig`` is a parameter), the command checks, watchdog, lockstep gate
+and real-time schedule in :mod:`arm_sim.schedule`, the physics in ``arm_model.plant``.
 """
 
 from __future__ import annotations
@@ -32,7 +34,13 @@ from arm_model import ArmModel
 from arm_tools.node_main import run_node
 from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -41,37 +49,40 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from arm_sim.plant import (
-    CommandError,
-    LockstepGate,
-    Plant,
-    RealTimeSchedule,
-    SimError,
-    config_from_parameters,
+from arm_sim.errors import CommandError, SimError
+from arm_sim.parameters import (
+    PARAMETERS,
+    SPECS,
+    ParameterSpec,
+    check_value,
+    plant_config,
+    read,
+    sim_settings,
 )
+from arm_sim.schedule import LockstepGate, RealTimeSchedule, SimulatedArm
 
 COMMANDS = "/effort_controller/commands"
 HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
+_INT64_MAX = 2**63 - 1
 
-# name: (default, description). Numbers are dynamically typed so `rate_hz:=1000` (an int)
-# is accepted as well as 1000.0.
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "model": ("lai2011_table1", "arm_model preset name or model YAML path"),
-    "rate_hz": (1000.0, "publication and stepping rate (Hz)"),
-    "dt": (0.0, "integrator (RK4) step, s; 0 = 1/rate_hz; must divide the period"),
-    "initial_state": ([], "[q1..qN, dq1..dqN]; empty = Lai 2011 x0 [pi, 0, pi/8, 0, 0, 0]"),
-    "command_timeout": (0.1, "s of sim time after which a command counts as lost (0 = off)"),
-    "torque_limits": ([], "plant saturation per active joint (N m); empty = the model's own"),
-    "noise_position": (0.0, "Gaussian sigma added to the published angles (rad)"),
-    "noise_velocity": (0.0, "Gaussian sigma added to the published velocities (rad/s)"),
-    "seed": (0, "noise seed"),
-    "lockstep": (False, "step only when the command for the last state arrived (or timeout)"),
-    "lockstep_timeout": (1.0, "wall s to wait for that command before stepping anyway"),
-    "start_subscribers": (1, "lockstep: /joint_states subscribers to wait for before t = 0"),
-    "publish_clock": (False, "publish /clock and stamp messages with sim time (on in lockstep)"),
-    "clock_rate_hz": (0.0, "rate of /clock (Hz, in sim time); 0 = every step"),
-    "energy_rate_hz": (50.0, "rate of ~/energy (Hz, in sim time); 0 = off"),
-}
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ROS descriptor of a table entry: description, range (closed, as ROS ranges are;
+    the exact interval in additional_constraints). Numbers are dynamically typed so that
+    `rate_hz:=1000` (an int) is accepted as well as 1000.0."""
+    out = ParameterDescriptor(description=spec.description, dynamic_typing=True)
+    rng = spec.range
+    if rng is None:
+        return out
+    out.additional_constraints = f"{'every element ' if 'array' in spec.type else ''}in " \
+                                 f"{rng.text()}"
+    if spec.type == "double":
+        out.floating_point_range = [FloatingPointRange(from_value=float(rng.low),
+                                                       to_value=float(rng.high), step=0.0)]
+    elif spec.type == "integer":
+        high = _INT64_MAX if math.isinf(rng.high) else int(rng.high)
+        out.integer_range = [IntegerRange(from_value=int(rng.low), to_value=high, step=0)]
+    return out
 
 
 def _stamp(t_ns: int) -> Time:
@@ -82,38 +93,24 @@ class SimNode(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("sim_node", **node_options)
-        p = {}
-        for name, (default, text) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-            p[name] = self.declare_parameter(name, default, descriptor).value
-        config = config_from_parameters(p)
-        if not isinstance(p["model"], str) or not p["model"]:
-            raise SimError(f"parameter model must be a preset name or YAML path "
-                           f"(got {p['model']!r})")
-        for name in ("start_subscribers",):
-            if isinstance(p[name], bool) or not isinstance(p[name], int) or p[name] < 0:
-                raise SimError(f"parameter {name} must be an integer >= 0 (got {p[name]!r})")
-        for name in ("publish_clock",):
-            if not isinstance(p[name], bool):
-                raise SimError(f"parameter {name} must be true or false (got {p[name]!r})")
-        for name in ("clock_rate_hz", "energy_rate_hz"):
-            if isinstance(p[name], bool) or not isinstance(p[name], int | float) or not (
-                    math.isfinite(p[name]) and p[name] >= 0):
-                raise SimError(f"parameter {name} must be a number >= 0 Hz (got {p[name]!r})")
-        self.plant = Plant(ArmModel.from_source(p["model"]), config)
-        self._start_values = p
+        given = {spec.name: self._declare(spec) for spec in PARAMETERS}
+        values = read(given)
+        model = ArmModel.from_source(values["model"])
+        settings = sim_settings(values, model)
+        self.arm = SimulatedArm(model, plant_config(values, model), settings)
+        self._start_values = values
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.names = [f"joint{i + 1}" for i in range(self.plant.n)]
-        self.lockstep = config.lockstep
-        self.sim_stamps = self.lockstep or bool(p["publish_clock"])
-        self.start_subscribers = int(p["start_subscribers"])
-        rate = float(p["energy_rate_hz"])
-        self.energy_every = 0 if rate <= 0 else max(1, round(config.rate_hz / rate))
-        rate = float(p["clock_rate_hz"])
-        self.clock_every = 1 if rate <= 0 else max(1, round(config.rate_hz / rate))
+        self.names = [f"joint{i + 1}" for i in range(self.arm.n)]
+        self.lockstep = settings.lockstep
+        self.sim_stamps = self.lockstep or settings.publish_clock
+        self.start_subscribers = settings.start_subscribers
+        rate = settings.energy_rate_hz
+        self.energy_every = 0 if rate <= 0 else max(1, round(settings.rate_hz / rate))
+        rate = settings.clock_rate_hz
+        self.clock_every = 1 if rate <= 0 else max(1, round(settings.rate_hz / rate))
         self.encoder = JointStateEncoder(self.names)
         self.commands = Float64ArrayCodec()
-        self.schedule = RealTimeSchedule(config.period)
+        self.schedule = RealTimeSchedule(settings.period)
         self._stamp0 = 0       # node clock at t = 0 when stamps are not sim time
         # Published state -> next command arrival (wall s), for the statistics line.
         self._published_at = math.nan
@@ -140,18 +137,28 @@ class SimNode(Node):
         self.create_service(SetState, "~/set_state", self._on_set_state)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_service(Trigger, "~/step", self._on_step)
-        self.gate = LockstepGate(config.lockstep_timeout, config.period)
-        self.create_timer(config.period, self._on_timer)
+        self.gate = LockstepGate(settings.lockstep_timeout, settings.period)
+        self.create_timer(settings.period, self._on_timer)
         self.get_logger().info(
-            f"{self.plant.model.params.name}: {self.plant.n} joints, active "
-            f"{list(self.plant.model.active_joints)}, {config.rate_hz:g} Hz, "
-            f"{self.plant.substeps} RK4 step(s) per period, "
+            f"{model.params.name}: {self.arm.n} joints, active {list(model.active_joints)}, "
+            f"{settings.rate_hz:g} Hz, {settings.substeps} RK4 step(s) per period, "
             f"{'lockstep' if self.lockstep else 'real time'}")
         if not self.lockstep:
             self._wall_start = time.monotonic()
             self._stamp0 = self.get_clock().now().nanoseconds
             self.schedule.restart(self._wall_start, 0)
             self._publish()
+
+    def _declare(self, spec: ParameterSpec) -> Any:
+        """Declare a table entry; its value (checked by ``read``)."""
+        try:
+            return self.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+        except InvalidParameterValueException:
+            # Outside the descriptor's range: the value without it, for read's message.
+            plain = ParameterDescriptor(description=spec.description, dynamic_typing=True)
+            value = self.declare_parameter(spec.name, spec.default, plain).value
+            check_value(spec, value)
+            raise
 
     def on_exit(self) -> None:
         """The statistics line, once, on the way out (after a signal too)."""
@@ -163,28 +170,28 @@ class SimNode(Node):
 
     def statistics(self) -> str:
         wall = time.monotonic() - self._wall_start
-        steps = self.plant.steps
+        steps = self.arm.steps
         lat = sorted(self.latencies)
         p50 = lat[len(lat) // 2] * 1e6 if lat else math.nan
         p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6 if lat else math.nan
-        return (f"{steps} steps ({self.plant.t:.3f} s sim time) in {wall:.3f} s wall: "
+        return (f"{steps} steps ({self.arm.t:.3f} s sim time) in {wall:.3f} s wall: "
                 f"{steps / wall if wall > 0 else 0:.0f} steps/s, real-time factor "
-                f"{self.plant.t / wall if wall > 0 else 0:.2f}, late periods "
+                f"{self.arm.t / wall if wall > 0 else 0:.2f}, late periods "
                 f"{self.schedule.late}, skipped periods {self.schedule.skipped}, rejected "
                 f"commands {self.rejected}, state->command "
                 f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)")
 
     # -- publishing -----------------------------------------------------------------
     def _publish(self) -> None:
-        plant = self.plant
-        t_ns = plant.t_ns + (0 if self.sim_stamps else self._stamp0)
-        if self.clock_pub is not None and plant.steps % self.clock_every == 0:
+        arm = self.arm
+        t_ns = arm.t_ns + (0 if self.sim_stamps else self._stamp0)
+        if self.clock_pub is not None and arm.steps % self.clock_every == 0:
             self.clock_pub.publish(Clock(clock=_stamp(t_ns)))
-        q, dq = plant.measurement()
+        q, dq = arm.measurement()
         # Pre-serialized JointState (arm_tools.wire): message objects cost more than the step.
-        self.joint_pub.publish(self.encoder.encode(t_ns, q, dq, plant.applied))
-        if self.energy_every and plant.steps % self.energy_every == 0:
-            self.energy_pub.publish(Float64MultiArray(data=list(plant.energy())))
+        self.joint_pub.publish(self.encoder.encode(t_ns, q, dq, arm.plant.applied))
+        if self.energy_every and arm.steps % self.energy_every == 0:
+            self.energy_pub.publish(Float64MultiArray(data=list(arm.energy())))
         self._published_at = time.monotonic()
         if self.lockstep:
             self.gate.published(self._published_at)
@@ -195,7 +202,7 @@ class SimNode(Node):
             message = self.gate.stepping()
             if message:
                 logger.warning(message)
-        for warning in self.plant.step():
+        for warning in self.arm.step():
             logger.warning(warning)
         self._publish()
 
@@ -204,18 +211,21 @@ class SimNode(Node):
         """Parameters are read once at start-up: a change at run time is refused (a NOT_SET
         value would undeclare it), with the range it breaks when it is out of range."""
         reasons = []
+        model = self.arm.model
         for param in params:
-            if param.name not in PARAMETERS:
+            spec = SPECS.get(param.name)
+            if spec is None:
                 continue
             value = param.value
             value = list(value) if isinstance(value, array.array) else value
             try:
-                config_from_parameters({**self._start_values, param.name: value}
-                                       ).validate(self.plant.model)
+                values = read({**self._start_values, param.name: value})
+                sim_settings(values, model)
+                plant_config(values, model)
                 problem = ""
             except (ValueError, TypeError) as exc:
                 problem = f"{exc}; "
-            reasons.append(f"parameter {param.name} ({PARAMETERS[param.name][1]}): {problem}"
+            reasons.append(f"parameter {param.name} ({spec.description}): {problem}"
                            "read at start-up only; restart sim_node with "
                            f"--ros-args -p {param.name}:=VALUE to change it")
         return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
@@ -225,7 +235,7 @@ class SimNode(Node):
             return
         now = time.monotonic()
         if not self.lockstep:
-            for _ in range(self.schedule.due(now, self.plant.steps)):
+            for _ in range(self.schedule.due(now, self.arm.steps)):
                 self._advance()
             return
         if not self.started:
@@ -248,7 +258,7 @@ class SimNode(Node):
             self.latencies.append(time.monotonic() - self._published_at)
             self._published_at = math.nan    # only the first command after each state
         try:
-            self.plant.set_command(self.commands.decode(data))
+            self.arm.set_command(self.commands.decode(data))
         except CommandError as exc:
             self.rejected += 1
             now = time.monotonic()
@@ -265,17 +275,17 @@ class SimNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
-        self.plant.reset()
+        self.arm.reset()
         if self.started:
             self._publish()
         response.success = True
-        response.message = f"reset to {list(self.plant.initial)} at t = {self.plant.t:.3f} s"
+        response.message = f"reset to {list(self.arm.initial)} at t = {self.arm.t:.3f} s"
         return response
 
     def _on_set_state(self, request: SetState.Request, response: SetState.Response
                       ) -> SetState.Response:
         try:
-            self.plant.set_state(list(request.position), list(request.velocity))
+            self.arm.set_state(list(request.position), list(request.velocity))
         except SimError as exc:
             response.success = False
             response.message = str(exc)
@@ -283,13 +293,13 @@ class SimNode(Node):
         if self.started:
             self._publish()
         response.success = True
-        response.message = f"state set at t = {self.plant.t:.3f} s"
+        response.message = f"state set at t = {self.arm.t:.3f} s"
         return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response
                   ) -> SetBool.Response:
         if self.paused and not request.data:
-            self.schedule.restart(time.monotonic(), self.plant.steps)   # no catch-up burst
+            self.schedule.restart(time.monotonic(), self.arm.steps)   # no catch-up burst
         self.paused = bool(request.data)
         response.success = True
         response.message = "paused" if self.paused else "running"
@@ -303,7 +313,7 @@ class SimNode(Node):
             return response
         self._advance()
         response.success = True
-        response.message = f"stepped to t = {self.plant.t:.6f} s"
+        response.message = f"stepped to t = {self.arm.t:.6f} s"
         return response
 
 
