@@ -277,6 +277,38 @@ def rk4_coulomb(c: Coeffs, cc: Coeffs, q1: Num, q2: Num, q3: Num, v1: Num, v2: N
             v2 + s * (k1b + 2.0 * (k2b + k3b) + k4b), v3 + s * (k1c + 2.0 * (k2c + k3c) + k4c))
 
 
+# -- one control period of the plant (arm_model.plant) --------------------------------------
+@kernel
+def rk4_period(c: Coeffs, q1: float, q2: float, q3: float, v1: float, v2: float, v3: float,
+               t1: float, t2: float, t3: float, dt: float, steps: int, bound: float
+               ) -> tuple[float, float, float, float, float, float]:
+    """``steps`` :func:`rk4` steps of dt with the torque held (ZOH): one control period. All
+    six values are NaN when the result is not finite or a coordinate reaches ``bound`` (the
+    plant's divergence test, here on floats at no cost; NaN compares false)."""
+    for _ in range(steps):
+        q1, q2, q3, v1, v2, v3 = rk4(c, q1, q2, q3, v1, v2, v3, t1, t2, t3, dt)
+    if (abs(q1) < bound and abs(q2) < bound and abs(q3) < bound and abs(v1) < bound
+            and abs(v2) < bound and abs(v3) < bound):
+        return q1, q2, q3, v1, v2, v3
+    nan = math.nan
+    return nan, nan, nan, nan, nan, nan
+
+
+@kernel
+def rk4_coulomb_period(c: Coeffs, cc: Coeffs, q1: float, q2: float, q3: float, v1: float,
+                       v2: float, v3: float, t1: float, t2: float, t3: float, dt: float,
+                       steps: int, bound: float
+                       ) -> tuple[float, float, float, float, float, float]:
+    """:func:`rk4_period` of :func:`rk4_coulomb`."""
+    for _ in range(steps):
+        q1, q2, q3, v1, v2, v3 = rk4_coulomb(c, cc, q1, q2, q3, v1, v2, v3, t1, t2, t3, dt)
+    if (abs(q1) < bound and abs(q2) < bound and abs(q3) < bound and abs(v1) < bound
+            and abs(v2) < bound and abs(v3) < bound):
+        return q1, q2, q3, v1, v2, v3
+    nan = math.nan
+    return nan, nan, nan, nan, nan, nan
+
+
 def _rollout_rows(cs: Array, ccs: Array, x: Array, tau: Array, dt: float, steps: int,
                   out: Array) -> None:
     """:func:`_rollout` with one coefficient row per trajectory: cs (B, 12) (the fields of
@@ -336,7 +368,8 @@ _PYTHON["rk4_coulomb"] = _bind(rk4_coulomb, math.cos, math.sin,
                                coulomb_accelerations=_PYTHON["coulomb_accelerations"])
 _COMPILED: dict[str, Callable[..., Any]] = {
     "accelerations": accelerations, "lai_terms": lai_terms, "rk4": rk4,
-    "coulomb_accelerations": coulomb_accelerations, "rk4_coulomb": rk4_coulomb}
+    "coulomb_accelerations": coulomb_accelerations, "rk4_coulomb": rk4_coulomb,
+    "rk4_period": rk4_period, "rk4_coulomb_period": rk4_coulomb_period}
 #: True when the float kernels and :func:`rollout` run compiled (numba)
 COMPILED = _jit.ENABLED
 
@@ -376,12 +409,17 @@ def make_rk4(co: Coefficients3, cos: Trig = math.cos,
     return functools.partial(_kernel_for("rk4", cos, sin), tuple(co))
 
 
-def make_rk4_coulomb(co: Coefficients3, coulomb: Sequence[float], epsilon: float
-                     ) -> Callable[..., tuple[Num, Num, Num, Num, Num, Num]]:
-    """:func:`make_rk4` with the regularized Coulomb friction -f_cj tanh(dq_j / epsilon)
-    (:func:`rk4_coulomb`) on floats, compiled when numba is there."""
+def make_period_step(co: Coefficients3, coulomb: Sequence[float] | None = None,
+                     epsilon: float = 0.05
+                     ) -> Callable[..., tuple[float, float, float, float, float, float]]:
+    """``period(q1, q2, q3, v1, v2, v3, t1, t2, t3, dt, steps, bound) -> x_next``: a control
+    period of RK4 steps with the torque held, NaN beyond ``bound`` (:func:`rk4_period`), with
+    the regularized Coulomb friction -f_cj tanh(dq_j / epsilon) when ``coulomb`` is given
+    (:func:`rk4_coulomb_period`); on floats, compiled when numba is there."""
+    if coulomb is None:
+        return functools.partial(_COMPILED["rk4_period"], tuple(co))
     cc = (float(coulomb[0]), float(coulomb[1]), float(coulomb[2]), 1.0 / float(epsilon))
-    return functools.partial(_COMPILED["rk4_coulomb"], tuple(co), cc)
+    return functools.partial(_COMPILED["rk4_coulomb_period"], tuple(co), cc)
 
 
 def rollout_rows(coefficients: Array, coulomb: Array, x: Array, tau: Array, dt: float,

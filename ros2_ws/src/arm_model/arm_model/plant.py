@@ -48,8 +48,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import operator
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -289,23 +290,15 @@ def check_state(values: Sequence[float] | Array, size: int, name: str = "state")
     return out
 
 
-class _Gaussian:
-    """A seeded N(0, sigma^2) stream, one row per call, drawn in blocks (the values do not
-    depend on the block size: numpy's generators fill arrays in order)."""
+def _gaussian_rows(rng: np.random.Generator, sigma: Array | float, width: int
+                   ) -> Callable[[], list[float]]:
+    """A seeded N(0, sigma^2) stream, one row of ``width`` per call, drawn in blocks (the
+    values do not depend on the block size: numpy's generators fill arrays in order)."""
+    def rows() -> Iterator[list[float]]:
+        while True:
+            yield from (rng.normal(size=(_NOISE_BLOCK, width)) * sigma).tolist()
 
-    def __init__(self, rng: np.random.Generator, sigma: Array | float, width: int) -> None:
-        self._rng, self._sigma, self._width = rng, sigma, width
-        self._rows: list[list[float]] = []
-        self._next = 0
-
-    def __call__(self) -> list[float]:
-        if self._next == len(self._rows):
-            self._rows = (self._rng.normal(size=(_NOISE_BLOCK, self._width))
-                          * self._sigma).tolist()
-            self._next = 0
-        row = self._rows[self._next]
-        self._next += 1
-        return row
+    return rows().__next__
 
 
 def _pulse_torques(pulses: Sequence[Pulse], t: float, tau: Sequence[float]) -> State:
@@ -324,12 +317,19 @@ class Plant:
 
     ``state`` (tuple of floats) is the true state, ``applied`` the full torque of the last
     :meth:`step`, ``diverged`` whether the state left the bound (it is then held; ``reset``
-    or ``set_state`` to go on). ``actuate(command, t)`` and ``integrate(tau)`` are plain
-    functions bound at construction to the options in use, so a period costs what those
-    options cost (read them again after ``reset``: a diverged plant's ``integrate`` does
-    nothing).
+    or ``set_state`` to go on). ``measure()``, ``actuate(command, t)`` and ``integrate(tau)``
+    are plain functions bound at construction to the options in use, so a period costs what
+    those options cost:
+
+    * ``measure()``: the measured state, a list: the true state plus this call's row of
+      measurement noise;
+    * ``actuate(command, t)``: the full torque the motors apply in the period starting at t
+      for the active-joint command (delay, lag, torque noise, saturation, pulses);
+    * ``integrate(tau)``: the period's RK4 substeps with tau held; False (the state held)
+      once the state diverged.
     """
 
+    measure: Callable[[], list[float]]
     actuate: Callable[[Sequence[float], float], State]
     integrate: Callable[[Sequence[float]], bool]
 
@@ -350,15 +350,14 @@ class Plant:
         self.active = [int(i) for i in model.active_index]
         self.m = len(self.active)
         self.limits: State = tuple(config.limit_array(self.m).tolist())
-        self._measurement_noise = (
-            _Gaussian(config.measurement_rng(), config.noise_sigma(self.size), self.size)
-            if config.noisy else None)
-        self._torque_noise = (_Gaussian(config.torque_noise_rng(), config.torque_noise, self.m)
-                              if config.torque_noise > 0 else None)
+        self._torque_noise = (
+            _gaussian_rows(config.torque_noise_rng(), config.torque_noise, self.m)
+            if config.torque_noise > 0 else None)
         self._pending: deque[Sequence[float]] = deque()
-        self._lagged = [0.0] * self.m
+        self._lagged = [[0.0] * self.m]         # the motor's last output (a cell)
+        self.measure = self._sensor()
         self.actuate = self._actuator()
-        self._integrate = self.integrate = self._integrator()
+        self.integrate = self._integrator()
         self.reset(state)
 
     # -- state --------------------------------------------------------------------------
@@ -368,24 +367,14 @@ class Plant:
         self.state: State = check_state(state, self.size)
         self.applied: State = (0.0,) * self.n
         self.diverged = False
-        self.integrate = self._integrate
         self._pending.clear()
         self._pending.extend([(0.0,) * self.m] * self.config.delay_steps)
-        self._lagged[:] = [0.0] * self.m
+        self._lagged[0] = [0.0] * self.m
 
     def set_state(self, state: Sequence[float]) -> None:
         """Move the arm to ``state`` (the actuators keep their memory)."""
         self.state = check_state(state, self.size)
         self.diverged = False
-        self.integrate = self._integrate
-
-    def measure(self) -> list[float]:
-        """The measured state: the true state plus this call's row of measurement noise."""
-        if self._measurement_noise is None:
-            return list(self.state)
-        noise = self._measurement_noise()
-        state = self.state
-        return [state[i] + noise[i] for i in range(self.size)]
 
     def step(self, command: Sequence[float], t: float) -> bool:
         """One control period from the active-joint ``command`` at time t: ``actuate`` (kept
@@ -401,6 +390,14 @@ class Plant:
                                        np.array(self.state[half:])))
 
     # -- the period, bound to the options --------------------------------------------------
+    def _sensor(self) -> Callable[[], list[float]]:
+        if not self.config.noisy:
+            return lambda: list(self.state)
+        noise = _gaussian_rows(self.config.measurement_rng(),
+                               self.config.noise_sigma(self.size), self.size)
+        add = operator.add
+        return lambda: list(map(add, self.state, noise()))
+
     def _actuator(self) -> Callable[[Sequence[float], float], State]:
         n, m, active = self.n, self.m, self.active
         limits = self.limits
@@ -409,6 +406,7 @@ class Plant:
         lag = self.config.motor_lag
         lagged = self._lagged if lag != 1.0 else None
         noise = self._torque_noise
+        add = operator.add
         pulses = self.config.perturbations
         if active == [0, 2] and n == 3:     # the Lai arm (joint 2 passive): no generic scatter
             lim1, lim3 = limits
@@ -433,11 +431,10 @@ class Plant:
                 pending.append(command)
                 command = pending.popleft()
             if lagged is not None:      # motor lag, then torque noise (before saturation)
-                lagged[:] = [lagged[j] + lag * (command[j] - lagged[j]) for j in range(m)]
-                command = lagged
+                u = lagged[0]
+                command = lagged[0] = [u[j] + lag * (command[j] - u[j]) for j in range(m)]
             if noise is not None:
-                row = noise()
-                command = [command[j] + row[j] for j in range(m)]
+                command = list(map(add, command, noise()))
             tau = saturate(command, t)
             return _pulse_torques(pulses, t, tau) if pulses else tau
 
@@ -445,51 +442,44 @@ class Plant:
 
     def _integrator(self) -> Callable[[Sequence[float]], bool]:
         model, dt, substeps = self.model, self.dt, self.substeps
-        isfinite = math.isfinite
         if isinstance(model, ArmModel) and model.n == 3:
-            co = fast3.Coefficients3.from_model(model)
             config = self.config
-            step3 = (fast3.make_rk4_coulomb(co, tuple(config.coulomb or (0.0,) * 3),
+            period = fast3.make_period_step(fast3.Coefficients3.from_model(model),
+                                            config.coulomb if config.has_coulomb else None,
                                             config.coulomb_epsilon)
-                     if config.has_coulomb else fast3.make_rk4(co))
             # Load the compiled kernel (numba cache, ~0.3 s) now, not in the first period.
-            step3(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, dt)
+            period(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, dt, substeps, DIVERGED)
 
             def integrate(tau: Sequence[float]) -> bool:
+                if self.diverged:
+                    return False
                 t1, t2, t3 = tau
-                state = self.state
-                for _ in range(substeps):
-                    state = step3(*state, t1, t2, t3, dt)
-                # Finite (the sum catches NaN and inf), every |coordinate| < DIVERGED.
-                if isfinite(sum(state)) and max(state) < DIVERGED and min(state) > -DIVERGED:
+                # NaN throughout when the state left the bound (the kernel's test)
+                state = period(*self.state, t1, t2, t3, dt, substeps, DIVERGED)
+                if state[0] == state[0]:
                     self.state = state
                     return True
-                return self._diverge()
+                self.diverged = True        # keep the last finite state: nobody sees NaN
+                return False
         else:
+            isfinite = math.isfinite
+
             def integrate(tau: Sequence[float]) -> bool:
+                if self.diverged:
+                    return False
                 xs = np.array(self.state)
                 full = np.array(tau)
                 for _ in range(substeps):
                     xs = model.rk4_step(xs, full, dt, external=True)
                 state = tuple(xs.tolist())
+                # Finite (the sum catches NaN and inf), every |coordinate| < DIVERGED.
                 if isfinite(sum(state)) and max(state) < DIVERGED and min(state) > -DIVERGED:
                     self.state = state
                     return True
-                return self._diverge()
+                self.diverged = True
+                return False
 
         return integrate
-
-    def _diverge(self) -> bool:
-        """The state left the bound: keep the last finite one (nobody sees NaN) and stop
-        integrating until ``reset`` or ``set_state``."""
-        self.diverged = True
-        self.integrate = _held
-        return False
-
-
-def _held(tau: Sequence[float]) -> bool:
-    """``Plant.integrate`` of a diverged plant: the state stays."""
-    return False
 
 
 # -- a batch, one plant per row -------------------------------------------------------------
