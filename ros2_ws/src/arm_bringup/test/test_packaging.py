@@ -63,8 +63,10 @@ def test_colcon_builds_every_ament_python_package(tmp_path: Path) -> None:
 def _declared(node: str) -> set[str]:
     """Parameter names a node declares (its module's PARAMETERS table)."""
     if node == "sim_node":
-        from arm_sim.parameters import SPECS as PARAMETERS
-    elif node == "swingup":
+        from arm_sim.parameters import SPECS
+
+        return set(SPECS)
+    if node == "swingup":
         # The node declares <controller>.<name> for the chosen controller; the file may hold
         # sections for any registered one (the others are ignored, as in rclpy).
         from arm_controller.base import _REGISTRY, controller_names

@@ -236,7 +236,7 @@ PARALLEL_MIN_BATCH = 64
 # Generalized friction torque tau_f,j = -f_cj tanh(dq_j / eps) per joint (relative joint
 # rates, as the viscous term f_j dq_j): sign(dq) regularized so that RK4 sees a smooth right-
 # hand side. The slope f_c / eps at dq = 0 is a stiffness: callers keep dt * f_c / eps *
-# lambda_max(M^-1) inside RK4's stability interval (arm_controller.episode checks it).
+# lambda_max(M^-1) inside RK4's stability interval (the plant checks it: ArmModel.stable_step).
 tanh = math.tanh
 
 

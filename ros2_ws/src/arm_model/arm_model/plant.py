@@ -75,7 +75,16 @@ State = tuple[float, ...]
 
 
 class PlantModel(Protocol):
-    """What the plant asks of a model (``ArmModel`` answers it for rigid arms)."""
+    """What the plant asks of a model (``ArmModel`` answers it for rigid arms).
+
+    The state is the model's: ``state_size`` coordinates, positions first, then their rates
+    (rigid: [q, dq], 2N; a flexible arm: [q_r, q_f, dq_r, dq_f]); torques are N joint
+    torques. ``rk4_step(x, tau, dt, external=True)`` advances batched states with tau held
+    (external torques allowed on passive joints); ``stable_step(damping)`` is the largest
+    stable RK4 step for an extra linear joint damping (a flexible arm's rule also bounds it by
+    its highest modal frequency); ``with_parameters`` is the same kind of model with other
+    parameters (the mismatch). Only the 3-link rigid arm has the compiled float path.
+    """
 
     params: ArmParameters
     n: int                              # joints: the length of a torque vector
@@ -198,17 +207,21 @@ class PlantConfig:
                                  f"and sigma in (0, inf) s (got {pulse!r})")
 
     def check_step(self, model: PlantModel, dt: float) -> None:
-        """Refuse a Coulomb regularization too stiff for RK4 at dt: its slope f_c / eps is a
-        joint damping, whose largest stable step the model knows (``stable_step``)."""
-        if not self.has_coulomb:
-            return
-        slopes = np.asarray(self.coulomb, dtype=float) / self.coulomb_epsilon
+        """Refuse an RK4 step dt the model (with this plant's friction) cannot take stably:
+        the model's own rule (``stable_step``), with the Coulomb regularization's slope
+        f_c / eps as a joint damping (too narrow an eps is too stiff for RK4 at dt)."""
+        slopes = (np.asarray(self.coulomb, dtype=float) / self.coulomb_epsilon
+                  if self.has_coulomb else np.zeros(model.n))
         largest = model.stable_step(slopes)
-        if dt > largest:
+        if dt <= largest:
+            return
+        if self.has_coulomb and dt <= model.stable_step(np.zeros(model.n)):
             needed = self.coulomb_epsilon * dt / largest
             raise PlantError(f"coulomb_epsilon {self.coulomb_epsilon} rad/s is too small for "
                              f"RK4 at dt={dt} with coulomb={list(self.coulomb or ())}: use "
                              f"coulomb_epsilon >= {needed:.3g} or a smaller dt")
+        raise PlantError(f"dt = {dt} s is beyond the largest stable RK4 step of this plant, "
+                         f"{largest:.3g} s: use a smaller dt")
 
     # -- derived ------------------------------------------------------------------------
     def plant_model(self, model: PlantModel) -> Any:
@@ -341,7 +354,6 @@ class Plant:
         if not (_integer(substeps) and substeps >= 1):
             raise PlantError(f"substeps must be an integer in [1, inf) (got {substeps!r})")
         self.config = config
-        self.nominal = model
         self.model = config.plant_model(model)
         config.check_step(self.model, dt)
         self.dt, self.substeps = float(dt), int(substeps)
@@ -530,9 +542,10 @@ class PlantBatch:
         self.model_of_row = np.array([index_of[key] for key in keys], dtype=np.int64)
         checked: set[tuple[Any, ...]] = set()
         for c, index in zip(configs, self.model_of_row.tolist(), strict=True):
-            if c.has_coulomb and (c.coulomb, c.coulomb_epsilon, index) not in checked:
+            friction = (c.coulomb, c.coulomb_epsilon) if c.has_coulomb else None
+            if (friction, index) not in checked:
                 c.check_step(self.models[index], dt)
-                checked.add((c.coulomb, c.coulomb_epsilon, index))
+                checked.add((friction, index))
         self.limits = np.array([c.limit_array(m) for c in configs]).reshape(batch, m)
         any_coulomb = any(c.has_coulomb for c in configs)
         rigid3 = n == 3 and all(isinstance(mm, ArmModel) for mm in self.models)
@@ -563,7 +576,7 @@ class PlantBatch:
         self._lagged_any = bool(np.any(self._lag_rows))
         self._u = np.zeros((batch, m))
         self._tau = np.zeros((batch, n))
-        self.x = x
+        self.x: Array = x
         self.diverged = np.zeros(batch, dtype=bool)
 
     # -- noise ----------------------------------------------------------------------------

@@ -415,3 +415,22 @@ def test_summary_is_json_ready() -> None:
     assert data["settings"] == {"links.2.mass": 6.25}
     assert data["perturbations"] == [[1, 1.0, 0.1, 2.0]]
     assert set(data) == set(PlantConfig.__dataclass_fields__)
+
+
+def test_the_model_supplies_the_stable_step_rule(model: ArmModel) -> None:
+    """The plant asks the model for its largest stable step (a flexible arm's modal rule
+    lives there): a model with a stiff mode of its own refuses a too long dt."""
+
+    class Stiff(ArmModel):
+        def stable_step(self, damping: object) -> float:
+            return 2e-4
+
+        def with_parameters(self, params: object) -> Stiff:
+            return Stiff(params)  # type: ignore[arg-type]
+
+    stiff = Stiff(model.params)
+    with pytest.raises(PlantError, match=r"largest stable RK4 step of this plant, 0\.0002 s"):
+        Plant(stiff, PlantConfig(), X_SWING, 1e-3)
+    with pytest.raises(PlantError, match="largest stable RK4 step"):
+        PlantBatch(stiff, PlantConfig(), np.array([X_SWING]), 1e-3)
+    assert Plant(stiff, PlantConfig(), X_SWING, 1e-4, 10).substeps == 10
