@@ -34,9 +34,10 @@ import numpy as np
 from arm_controller import torque_limited_plans as plans
 from arm_controller.base import controller_names, make_batch_law, make_controller
 from arm_controller.lai2011 import Lai2011Controller
-from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, simulate
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
+from arm_model.plant import PlantConfig
 
 X0 = [math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0]
 
@@ -119,7 +120,7 @@ def bench_controllers(model: ArmModel, seconds: float) -> list[tuple[str, float,
         ctrl = make_controller(name, model, None, LIMITS)
         cpu = time.process_time()
         result = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds),
-                          PlantOptions(torque_limits=LIMITS))
+                          PlantConfig(torque_limits=LIMITS))
         cpu = time.process_time() - cpu
         rows.append((name, seconds / result.wall_time, seconds / cpu))
     return rows
@@ -130,7 +131,7 @@ def bench_torque_limited_step(model: ArmModel, seconds: float) -> tuple[np.ndarr
     Table 1 episode, and the batch law on one trajectory along the same states."""
     ctrl = make_controller("torque_limited", model, None, LIMITS)
     result = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds),
-                      PlantOptions(torque_limits=LIMITS))
+                      PlantConfig(torque_limits=LIMITS))
     law = make_batch_law("torque_limited", model, 1, None, LIMITS)
     perf = time.perf_counter
     states = np.concatenate([result.q, result.dq], axis=1)

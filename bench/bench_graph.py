@@ -132,15 +132,16 @@ def launch(section: int, sets: list[str], *, compose: bool = False,
 
 def headless(sim_s: float) -> dict[str, float]:
     from arm_controller.base import make_controller
-    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, simulate
     from arm_model import ArmModel
+    from arm_model.plant import PlantConfig
 
     model = ArmModel.from_source("lai2011_table1")
     ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
     start = time.perf_counter()
     result = simulate(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
                       EpisodeConfig(duration=sim_s, record_every=10),
-                      PlantOptions(torque_limits=(30.0, 40.0)))
+                      PlantConfig(torque_limits=(30.0, 40.0)))
     wall = time.perf_counter() - start
     return {"steps": result.steps, "wall_s": wall, "steps_per_s": result.steps / wall}
 

@@ -19,8 +19,9 @@ from typing import Any
 import yaml
 from arm_controller.base import ControllerError, controller_class, make_controller
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
-from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
+from .episode import EpisodeConfig, EpisodeError, run_episode, x0_from_text
 
 SubParsers = argparse._SubParsersAction
 
@@ -89,7 +90,7 @@ def check_controller_option(name: str) -> None:
 
 
 def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
-                                                    tuple[float, ...] | None, PlantOptions]:
+                                                    tuple[float, ...] | None, PlantConfig]:
     model = ArmModel.from_source(args.model)
     check_controller_option(args.controller)
     params = _key_values(args.params, "--set", numeric=False)
@@ -99,12 +100,12 @@ def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
         raise EpisodeError(f"--torque-limit must be {len(model.active_joints)} positive numbers, "
                            f"one per active joint {list(model.active_joints)} "
                            f"(got {args.torque_limit!r})")
-    plant = PlantOptions(
+    plant = PlantConfig(
         scale=args.plant_scale,
         settings=tuple(_key_values(args.plant_set, "--plant-set", numeric=True).items()),
         torque_limits=limits, noise_position=args.noise_position,
         noise_velocity=args.noise_velocity, seed=args.seed, delay_steps=args.delay_steps)
-    plant.validate(len(model.active_joints))
+    plant.validate(model)
     return model, params, limits, plant
 
 

@@ -25,10 +25,11 @@ from arm_controller.base import make_controller
 from arm_controller.lai2011 import Lai2011Controller
 from arm_controller.regions import absolute_angle_distances, wrap
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
 from .bag_io import read_bag
 from .bag_report import plot_bag
-from .episode import EpisodeConfig, PlantOptions, run_episode, simulate
+from .episode import EpisodeConfig, run_episode, simulate
 from .sweep import SweepGrid, plot_success_map, run_sweep, sweep_summary
 
 X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
@@ -318,7 +319,7 @@ def main(out_dir: Path) -> int:
         ctrl = make_controller("lai2011", model, params, run.limits)
         run_dir = runs_dir / run.key
         summary = run_episode(model, ctrl, run.x0, EpisodeConfig(duration=run.duration), run_dir,
-                              PlantOptions(torque_limits=run.limits), plots=False)
+                              PlantConfig(torque_limits=run.limits), plots=False)
         plot_bag(run_dir / "bag", figures, model, prefix=f"lai2011_{run.key}_",
                  title=run.label)
         # Largest E - E0 while the pumping law acts (first pumping entry to first balance entry).
@@ -342,7 +343,7 @@ def main(out_dir: Path) -> int:
     sweeps: dict[str, dict[str, Any]] = {}
     grid = SweepGrid(("q1", "q3"), (SWEEP_POINTS, SWEEP_POINTS))
     for name, params in SWEEPS.items():
-        result = run_sweep(table1, "lai2011", params, None, PlantOptions(),
+        result = run_sweep(table1, "lai2011", params, None, PlantConfig(),
                            grid.states(), EpisodeConfig(duration=SWEEP_DURATION),
                            progress=False)
         plot_success_map(figures / f"lai2011_sweep_{name}.png", grid, result,

@@ -1,7 +1,8 @@
 """Batch closed-loop simulation of many initial states at once, and ``armctl sweep``.
 
-``simulate_batch`` runs B trajectories in lock step: the plant is the same RK4 / ZOH /
-saturation model as :mod:`arm_experiments.episode` (vectorized over B), the controller is the
+``simulate_batch`` runs B trajectories in lock step: the plant is the one plant of
+:mod:`arm_model.plant` on a batch (``PlantBatch``: one plant per row, the same physics as
+the single episode's), the controller is the
 controller's :class:`~arm_controller.base.BatchLaw` (vectorized for ``lai2011``; controllers
 without one run through the loop fallback, one instance per trajectory, same results but
 slower). Trajectories whose state blows up are frozen and reported as diverged.
@@ -21,26 +22,19 @@ import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from arm_controller.base import Array, BatchLaw, LoopBatchLaw, make_batch_law
 from arm_controller.regions import RegionParameters, in_balance_region, wrap
-from arm_model import ArmModel, fast3, rk4_step
+from arm_model import ArmModel
+from arm_model.plant import PlantBatch, PlantConfig
 from numpy.typing import NDArray
 
-from .episode import (
-    EpisodeConfig,
-    EpisodeError,
-    PlantOptions,
-    check_friction_step,
-    plant_model,
-    write_json,
-)
+from .episode import EpisodeConfig, EpisodeError, write_json
 
-_DIVERGED = 1e6
 AXES = ("q1", "q2", "q3")
 
 
@@ -116,153 +110,34 @@ class BatchResult:
     velocity_cost: Array
 
 
-class _RowPlants:
-    """Per-trajectory plant arrays for ``simulate_batch`` (one PlantOptions per row, or one
-    shared by all rows)."""
-
-    def __init__(self, model: ArmModel, plant: PlantOptions | Sequence[PlantOptions],
-                 batch: int, config: EpisodeConfig) -> None:
-        n = model.n
-        m = len(model.active_index)
-        self.shared = isinstance(plant, PlantOptions)
-        plants = [plant] * batch if isinstance(plant, PlantOptions) else list(plant)
-        if len(plants) != batch:
-            raise EpisodeError(f"plant: one PlantOptions per trajectory ({batch}) or one for "
-                               f"all (got {len(plants)})")
-        for p in (plants[:1] if self.shared else plants):
-            p.validate(m, n)
-        self.plants = plants
-        first = plants[0]
-        # One plant model per distinct (scale, settings, damping); rows point at them.
-        keys = [(p.scale, p.settings, p.damping) for p in plants]
-        index_of = {key: i for i, key in enumerate(dict.fromkeys(keys))}
-        first_row = {key: row for row, key in reversed(list(enumerate(keys)))}
-        self.models = [plant_model(model, plants[first_row[key]]) for key in index_of]
-        self.model_of_row = np.array([index_of[key] for key in keys], dtype=np.int64)
-        checked: set[tuple[Any, ...]] = set()
-        for p, index in zip(plants, self.model_of_row.tolist(), strict=True):
-            if p.has_coulomb and (p.coulomb, p.coulomb_epsilon, index) not in checked:
-                check_friction_step(self.models[index], p, config.dt)
-                checked.add((p.coulomb, p.coulomb_epsilon, index))
-        self.limits = np.array([p.limit_array(m) for p in plants])
-        self.coulomb = np.array([p.coulomb_row(n) for p in plants])
-        any_coulomb = any(p.has_coulomb for p in plants)
-        if any_coulomb and n != 3:
-            raise EpisodeError(f"coulomb friction needs the 3-link plant (model has {n} links)")
-        # The shared single-model path is the one sweeps have always used (bitwise).
-        self.rows_kernel = n == 3 and (len(self.models) > 1 or any_coulomb)
-        if self.rows_kernel:
-            table = np.array([tuple(fast3.Coefficients3.from_model(mm)) for mm in self.models])
-            self.coefficients = table[self.model_of_row]
-        self.sigma = np.array([p.noise_sigma(n) for p in plants])
-        self.torque_sigma = np.array([p.torque_noise for p in plants])
-        self.lag = np.array([p.motor_lag for p in plants])
-        self.delay = np.array([p.delay_steps for p in plants], dtype=np.int64)
-        pulses = [(row, *pulse) for row, p in enumerate(plants) for pulse in p.perturbations]
-        self.pulses = np.array(pulses, dtype=float).reshape(-1, 5)
-        self.seed = first.seed
-        # per-row streams, created for the rows that draw (per-row plants only)
-        self._rngs: dict[tuple[str, int], np.random.Generator] = {}
-        self._block: dict[str, tuple[int, Array]] = {}
-        self.rng = np.random.default_rng(first.seed)
-        self._meas_rows = np.flatnonzero(np.any(self.sigma > 0, axis=1))
-        self._torque_rows = np.flatnonzero(self.torque_sigma > 0)
-
-    def _draw(self, kind: str, k: int, rows: NDArray[np.int64], width: int) -> Array:
-        """Per-row noise streams drawn in blocks of 1000 control steps, so that row i sees
-        the same draws as a single episode with its seed."""
-        start, block = self._block.get(kind, (-1, np.empty(0)))
-        if start < 0 or k >= start + 1000:
-            start = k - k % 1000
-            block = np.stack([self._rng(kind, i).normal(size=(1000, width))
-                              for i in rows.tolist()])
-            self._block[kind] = (start, block)
-        return block[:, k - start]
-
-    def _rng(self, kind: str, row: int) -> np.random.Generator:
-        key = (kind, row)
-        if key not in self._rngs:
-            plant = self.plants[row]
-            self._rngs[key] = (np.random.default_rng(plant.seed) if kind == "meas"
-                               else plant.torque_noise_rng())
-        return self._rngs[key]
-
-    def measurement_noise(self, k: int, shape: tuple[int, int]) -> Array | None:
-        rows = self._meas_rows
-        if rows.size == 0:
-            return None
-        if self.shared:       # one stream for the whole batch (the sweep's behaviour)
-            return self.rng.normal(size=shape) * self.sigma
-        out = np.zeros(shape)
-        out[rows] = self._draw("meas", k, rows, shape[1]) * self.sigma[rows]
-        return out
-
-    def torque_noise(self, k: int, shape: tuple[int, int]) -> Array | None:
-        rows = self._torque_rows
-        if rows.size == 0:
-            return None
-        if self.shared:
-            return self.rng.normal(size=shape) * self.torque_sigma[:, None]
-        out = np.zeros(shape)
-        out[rows] = self._draw("torque", k, rows, shape[1]) * self.torque_sigma[rows, None]
-        return out
-
-    def perturbation(self, t: float, tau: Array) -> None:
-        """Add the external pulses at time t to tau (B, N) in place."""
-        if self.pulses.size == 0:
-            return
-        z = (t - self.pulses[:, 2]) / self.pulses[:, 3]
-        live = np.abs(z) < 8.0
-        if np.any(live):
-            rows = self.pulses[live, 0].astype(np.int64)
-            joints = self.pulses[live, 1].astype(np.int64) - 1
-            np.add.at(tau, (rows, joints), self.pulses[live, 4] * np.exp(-0.5 * z[live] ** 2))
-
-
 def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeConfig,
-                   plant: PlantOptions | Sequence[PlantOptions] | None = None,
+                   plant: PlantConfig | Sequence[PlantConfig] | None = None,
                    progress: Any = None, hold: float = 0.0,
                    metrics: bool = False) -> BatchResult:
     """Closed loop for every row of x0 (B, 2N) at once. ``progress(n_steps)`` is called every
     100 control steps when given.
 
-    ``plant`` is one PlantOptions for all rows, or one per row (then every row has its own
+    ``plant`` is one PlantConfig for all rows, or one per row (then every row has its own
     plant parameters, friction, noise streams, motor lag, delay and perturbations, and a
-    noisy row draws the same noise as ``episode.simulate`` with its seed). ``hold`` (s): the
-    result's ``held_balanced`` requires the balanced criterion at every control sample of the
-    last ``hold`` seconds (0 = the final sample only, as ``balanced``). ``metrics``: accumulate
-    the leaderboard metrics (BatchResult docstring; NaN otherwise: they cost about as much
-    per step as a plain sweep's own bookkeeping).
+    noisy row draws the same noise as ``episode.simulate`` with its config). ``hold`` (s):
+    the result's ``held_balanced`` requires the balanced criterion at every control sample of
+    the last ``hold`` seconds (0 = the final sample only, as ``balanced``). ``metrics``:
+    accumulate the leaderboard metrics (BatchResult docstring; NaN otherwise: they cost about
+    as much per step as a plain sweep's own bookkeeping).
     """
-    plant = plant or PlantOptions()
     n = model.n
     active = np.asarray(model.active_index)
     m = active.size
     substeps, control_dt, steps = config.timing()
-    x = np.array(x0, dtype=float, copy=True)
-    if x.ndim != 2 or x.shape[1] != 2 * n or not np.all(np.isfinite(x)):
-        raise EpisodeError(f"x0 must be a finite (B, {2 * n}) array (got shape {x.shape})")
     if not (math.isfinite(hold) and 0 <= hold <= config.duration):
         raise EpisodeError(f"hold must be in [0, duration={config.duration}] s (got {hold})")
-    batch = x.shape[0]
-    rows = _RowPlants(model, plant, batch, config)
-    sim_model = rows.models[0]
+    rows = PlantBatch(model, plant or PlantConfig(), x0, config.dt, substeps)
+    batch = rows.x.shape[0]
     limits = rows.limits
-    max_delay = int(rows.delay.max()) if batch else 0
-    # Ring of the last max_delay + 1 commands; zero torque before the first one arrives.
-    ring = np.zeros((max_delay + 1, batch, m))
-    row_index = np.arange(batch)
-    lag_rows = (rows.lag != 1.0)[:, None]
-    lagged = bool(np.any(lag_rows))
-    u_prev = np.zeros((batch, m))
-    # 3 links: the compiled batch kernel (numpy binding of the same equations without numba)
-    chain3 = fast3.Coefficients3.from_model(sim_model) if n == 3 else None
     law.reset(batch)
     peak = np.zeros((batch, m))
     saturated = np.zeros((batch, m))
     integral = np.zeros((batch, m))
-    diverged = np.zeros(batch, dtype=bool)
-    tau = np.zeros((batch, n))
     # leaderboard metrics, accumulated online (BatchResult docstring)
     lengths = np.array([link.length for link in model.params.links])
     reach = 0.9 * float(lengths.sum())
@@ -281,9 +156,9 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
     start = time.perf_counter()
     for k in range(steps + 1):
         t = k * control_dt
-        noise = rows.measurement_noise(k, x.shape)
-        meas = x + noise if noise is not None else x
+        meas = cast(Array, rows.measure(k))      # float64 (arm_model's Array is wider)
         command = law.compute(t, meas[:, :n], meas[:, n:])
+        x = rows.x
         q, dq = x[:, :n], x[:, n:]
         if metrics:     # on the command and the true state
             tip = np.cos(np.cumsum(q, axis=1)) @ lengths
@@ -299,19 +174,7 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         if n == 3 and k >= hold_from:
             err = np.asarray(model.energy(q, dq) - model.upright_energy, dtype=np.float64)
             held &= law.mode_of("balance") & in_balance_region(q, err, region)
-        if max_delay:
-            ring[k % (max_delay + 1)] = command
-            command = ring[(k - rows.delay) % (max_delay + 1), row_index]
-            command = np.where((rows.delay <= k)[:, None], command, 0.0)
-        if lagged:      # rows with k = 1 keep the command exactly
-            u_prev = np.where(lag_rows, u_prev + rows.lag[:, None] * (command - u_prev),
-                              command)
-            command = u_prev
-        tnoise = rows.torque_noise(k, (batch, m))
-        if tnoise is not None:
-            command = command + tnoise
-        applied = np.clip(command, -limits, limits)
-        applied[diverged] = 0.0
+        applied = rows.actuate(k, command)
         # Same sample set as the episode's bag summary: K + 1 samples, the last has no width.
         np.maximum(peak, np.abs(applied), out=peak)
         saturated += np.abs(applied) >= limits * (1 - 1e-12)
@@ -322,27 +185,15 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
             integ_tau += np.abs(last_command).sum(axis=1) * control_dt
             tau_cost += (last_command * last_command).sum(axis=1) * control_dt
             velocity_cost += (dq * dq).sum(axis=1) * control_dt
-        tau[:, active] = applied
-        rows.perturbation(t, tau)
-        previous = x
-        if rows.rows_kernel:
-            x = fast3.rollout_rows(rows.coefficients, rows.coulomb, x, tau, config.dt, substeps)
-        elif chain3 is not None:
-            x = fast3.rollout(chain3, x, tau, config.dt, substeps)
-        else:
-            for _ in range(substeps):
-                x = rk4_step(sim_model, x, tau, config.dt)
-        if rows.pulses.size:
-            tau[:] = 0.0        # the pulses were added on top of the scattered torques
+        new = rows.integrate(t, applied)
         if metrics:
-            energy += np.abs((x[:, active] - previous[:, active]) * last_command).sum(axis=1)
-        bad = ~np.all(np.isfinite(x) & (np.abs(x) < _DIVERGED), axis=1)
-        if np.any(bad | diverged):
-            diverged |= bad
-            x[diverged] = previous[diverged]      # freeze: no NaN reaches the next step
+            energy += np.abs((new[:, active] - x[:, active]) * last_command).sum(axis=1)
+        rows.accept(new)
         if progress is not None and k % 100 == 99:
             progress(100)
     wall = time.perf_counter() - start
+    x = rows.x
+    diverged = rows.diverged
     q, dq = x[:, :n], x[:, n:]
     err = np.asarray(model.energy(q, dq) - model.upright_energy, dtype=np.float64)
     in_region = in_balance_region(q, err, RegionParameters()) if n == 3 else np.zeros(batch, bool)
@@ -364,7 +215,7 @@ def simulate_batch(model: ArmModel, law: BatchLaw, x0: Array, config: EpisodeCon
         peak_effort=peak, saturated_fraction=saturated / (steps + 1),
         integral_tau_squared=integral,
         final_state=np.concatenate([wrap(q), dq], axis=1), final_energy_error=err,
-        final_mode=names, diverged=diverged, transition_count=law.transition_count.copy(),
+        final_mode=names, diverged=diverged.copy(), transition_count=law.transition_count.copy(),
         vectorized=not isinstance(law, LoopBatchLaw), wall_time=wall,
         held_balanced=held & balanced, swingup_time=swingup, energy=energy,
         integ_tau=integ_tau, tau_cost=tau_cost, tau_smoothness=smooth,
@@ -380,7 +231,7 @@ class SweepChunk:
     controller: str
     params: Mapping[str, Any]
     limits: tuple[float, ...] | None
-    plant: PlantOptions
+    plant: PlantConfig
     x0: Array
     config: EpisodeConfig
 
@@ -394,7 +245,7 @@ def simulate_chunk(chunk: SweepChunk, progress: Any = None) -> BatchResult:
 
 
 def run_sweep(model: ArmModel, controller: str, params: Mapping[str, Any],
-              limits: Sequence[float] | None, plant: PlantOptions, x0: Array,
+              limits: Sequence[float] | None, plant: PlantConfig, x0: Array,
               config: EpisodeConfig, chunk: int = 4096,
               progress: bool = True, executor: str = "local", scheduler: str | None = None,
               workers: int | None = None) -> BatchResult:
@@ -506,7 +357,7 @@ def plot_success_map(path: Path, grid: SweepGrid, result: BatchResult, title: st
 
 
 def run_sweep_cli(model: ArmModel, controller: str, params: Mapping[str, Any],
-                  limits: Sequence[float] | None, plant: PlantOptions, grid: SweepGrid,
+                  limits: Sequence[float] | None, plant: PlantConfig, grid: SweepGrid,
                   config: EpisodeConfig, out_dir: Path, chunk: int = 4096,
                   progress: bool = True, executor: str = "local",
                   scheduler: str | None = None, workers: int | None = None) -> dict[str, Any]:
@@ -525,7 +376,7 @@ def run_sweep_cli(model: ArmModel, controller: str, params: Mapping[str, Any],
         "workers": workers, "chunk_size": chunk,
         "controller": controller, "parameters": dict(params),
         "torque_limits": None if limits is None else list(limits), "model": model.params.name,
-        "plant": {**asdict(plant), "settings": dict(plant.settings)},
+        "plant": plant.summary(),
         "grid": {"axes": list(grid.axes), "points": list(grid.points)},
         "duration": config.duration, "dt": config.dt,
         "control_dt": config.timing()[1],

@@ -22,9 +22,10 @@ from arm_experiments.benchmark.categories import (
 )
 from arm_experiments.benchmark.leaderboard import entries, nominal
 from arm_experiments.benchmark.robustness import X0, run_robustness, write_csv
-from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions
+from arm_experiments.episode import EpisodeConfig, EpisodeError
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
 LIMITS = (30.0, 40.0)
 
@@ -36,7 +37,7 @@ def model() -> ArmModel:
 
 def test_full_axes(model: ArmModel) -> None:
     spec = BenchmarkSpec()
-    cases = all_cases(model, PlantOptions(torque_limits=LIMITS), spec, control_dt=1e-3)
+    cases = all_cases(model, PlantConfig(torque_limits=LIMITS), spec, control_dt=1e-3)
     by = {c: [k for k in cases if k.category == c] for c in CATEGORIES}
     # 12 link parameters x 21 factors, plus damping and Coulomb per joint x 21 values
     assert len(by["model"]) == 18 * 21
@@ -86,11 +87,11 @@ def test_category_fraction_rules() -> None:
 
 def test_bad_spec_names_the_field(model: ArmModel) -> None:
     with pytest.raises(EpisodeError, match="steps"):
-        all_cases(model, PlantOptions(), replace(BenchmarkSpec(), steps=1), 1e-3)
+        all_cases(model, PlantConfig(), replace(BenchmarkSpec(), steps=1), 1e-3)
     with pytest.raises(EpisodeError, match="hold"):
-        all_cases(model, PlantOptions(), replace(BenchmarkSpec(), hold=30.0), 1e-3)
+        all_cases(model, PlantConfig(), replace(BenchmarkSpec(), hold=30.0), 1e-3)
     with pytest.raises(EpisodeError, match="categories"):
-        all_cases(model, PlantOptions(), BenchmarkSpec(), 1e-3, ("model", "wind"))
+        all_cases(model, PlantConfig(), BenchmarkSpec(), 1e-3, ("model", "wind"))
 
 
 def test_hold_requires_balance_over_the_whole_window(model: ArmModel) -> None:
@@ -101,7 +102,7 @@ def test_hold_requires_balance_over_the_whole_window(model: ArmModel) -> None:
     for hold in (2.0, 3.0):
         law = make_batch_law("torque_limited", model, 1, {}, LIMITS)
         runs[hold] = simulate_batch(model, law, np.array([X0]), config,
-                                    [PlantOptions(torque_limits=LIMITS)], hold=hold)
+                                    [PlantConfig(torque_limits=LIMITS)], hold=hold)
     assert runs[2.0].balanced[0] and runs[3.0].balanced[0]
     assert runs[2.0].held_balanced[0]
     assert not runs[3.0].held_balanced[0]

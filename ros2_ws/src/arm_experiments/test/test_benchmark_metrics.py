@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from arm_controller.base import make_batch_law, make_controller
 from arm_experiments.benchmark import metrics
-from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, simulate
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
 T = [0.0, 0.1, 0.2, 0.3]
 U = [[1.0, -2.0], [3.0, 0.0], [-1.0, 1.0], [5.0, 5.0]]
@@ -59,7 +60,7 @@ def test_batch_online_metrics_match_the_recorded_episode() -> None:
     config = EpisodeConfig(duration=2.0, dt=1e-3)
     x0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
     params = {"policy": "latched"}
-    plant = PlantOptions(torque_limits=(30.0, 40.0))
+    plant = PlantConfig(torque_limits=(30.0, 40.0))
     episode = simulate(model, make_controller("lai2011", model, params, (30, 40)), x0, config,
                        plant)
     recorded = metrics.run_metrics(episode.t, np.concatenate([episode.q, episode.dq], axis=1),

@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 import pytest
 from arm_experiments.chunk_runner import ExecutorError, run_chunks
-from arm_experiments.episode import EpisodeConfig, PlantOptions
+from arm_experiments.episode import EpisodeConfig
 from arm_experiments.sweep import BatchResult, SweepGrid, run_sweep
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
 
 def _assert_same(a: BatchResult, b: BatchResult) -> None:
@@ -37,7 +38,7 @@ def test_dask_sweep_equals_local() -> None:
     model = ArmModel.from_preset("lai2011_table1")
     x0 = SweepGrid(("q1", "q3"), (5, 4)).states()
     x0[0, :3] = [0.05, -0.05, 0.03]          # near upright: the LQR catch
-    plant = PlantOptions(torque_limits=(30.0, 40.0), noise_velocity=0.01, seed=3,
+    plant = PlantConfig(torque_limits=(30.0, 40.0), noise_velocity=0.01, seed=3,
                          delay_steps=1)
     config = EpisodeConfig(duration=1.0)
     args: dict[str, Any] = {"model": model, "controller": "lai2011", "params": {},

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from arm_controller.base import make_controller
-from arm_experiments.episode import EpisodeConfig, EpisodeError, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, EpisodeError, simulate
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 from arm_tools.cli import main as armctl
 from arm_tools.interfaces import typestore
 from rosbags.rosbag2 import Reader
@@ -87,7 +88,7 @@ def test_in_memory_result_equals_bag_and_saturation_in_plant() -> None:
     model = ArmModel.from_preset("lai2011_table1")
     ctrl = make_controller("lai2011", model)           # controller unaware of the limits
     result = simulate(model, ctrl, [0.1, 0.0, 0.0, 0.0, 0.0, 0.0], EpisodeConfig(duration=0.5),
-                      PlantOptions(torque_limits=(30.0, 5.0)))
+                      PlantConfig(torque_limits=(30.0, 5.0)))
     assert np.abs(result.commands[:, 1]).max() > 5.0
     assert np.abs(result.effort[:, 2]).max() == pytest.approx(5.0)
 
@@ -97,21 +98,21 @@ def test_plant_mismatch_noise_and_delay_change_the_run() -> None:
     x0 = [0.05, -0.05, 0.03, 0.0, 0.0, 0.0]
     config = EpisodeConfig(duration=0.5)
 
-    def run(plant: PlantOptions) -> np.ndarray:
+    def run(plant: PlantConfig) -> np.ndarray:
         r = simulate(model, make_controller("lai2011", model), x0, config, plant)
         return np.concatenate([r.q, r.dq], axis=1)
 
-    nominal = run(PlantOptions())
-    heavier = run(PlantOptions(scale=1.1))
-    link2 = run(PlantOptions(settings=(("links.2.mass", 6.25),)))
-    noisy = run(PlantOptions(noise_velocity=0.01, seed=3))
-    again = run(PlantOptions(noise_velocity=0.01, seed=3))
-    delayed = run(PlantOptions(delay_steps=1))
+    nominal = run(PlantConfig())
+    heavier = run(PlantConfig(scale=1.1))
+    link2 = run(PlantConfig(settings=(("links.2.mass", 6.25),)))
+    noisy = run(PlantConfig(noise_velocity=0.01, seed=3))
+    again = run(PlantConfig(noise_velocity=0.01, seed=3))
+    delayed = run(PlantConfig(delay_steps=1))
     for other in (heavier, link2, noisy, delayed):
         assert np.abs(other - nominal).max() > 1e-6
     np.testing.assert_array_equal(noisy, again)                # deterministic for a seed
     r = simulate(model, make_controller("lai2011", model), x0, config,
-                 PlantOptions(delay_steps=2))
+                 PlantConfig(delay_steps=2))
     assert np.all(r.effort[:2] == 0.0)                         # nothing arrived yet
     np.testing.assert_array_equal(r.effort[2:, [0, 2]], r.commands[:-2])
 

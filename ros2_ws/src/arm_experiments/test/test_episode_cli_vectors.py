@@ -70,7 +70,7 @@ def test_torque_limit_reaches_the_plant(words: list[str], tmp_path: Path) -> Non
 def test_negative_scalars_and_bad_vectors_reach_validation(words: list[str], field: str,
                                                            tmp_path: Path) -> None:
     args = parser().parse_args(["episode", *words, "--out", str(tmp_path / "o")])
-    with pytest.raises(EpisodeError, match=field):
+    with pytest.raises(ValueError, match=field):     # EpisodeError, arm_model's PlantError
         args.func(args)
 
 

@@ -20,9 +20,10 @@ from arm_controller.base import (
     make_controller,
     register_controller,
 )
-from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, simulate
 from arm_experiments.sweep import SweepGrid, simulate_batch
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 from arm_tools.cli import main as armctl
 
 STARTS = np.array([
@@ -64,7 +65,7 @@ def damper() -> Iterator[str]:
 def test_batch_equals_single_episodes(table1: ArmModel, policy: str,
                                       limits: tuple[float, float] | None) -> None:
     config = EpisodeConfig(duration=1.5)
-    plant = PlantOptions(torque_limits=limits)
+    plant = PlantConfig(torque_limits=limits)
     law = make_batch_law("lai2011", table1, len(STARTS), {"policy": policy}, limits)
     batch = simulate_batch(table1, law, STARTS, config, plant)
     assert batch.vectorized
@@ -126,3 +127,43 @@ def test_sweep_cli_outputs(tmp_path: Path) -> None:
 def test_sweep_cli_bad_grid_exit_code_2(tmp_path: Path) -> None:
     assert armctl(["sweep", "--grid", "q1,q9", "--out", str(tmp_path)]) == 2
     assert armctl(["sweep", "--points", "0", "--out", str(tmp_path)]) == 2
+
+
+class Tracker(Controller):
+    """No batch law: tau = PD on joints 1 and 3 plus a sine (the same arithmetic on one
+    state and on a batch row, so episodes and batch rows can agree bit for bit)."""
+
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return np.array([-20.0 * math.sin(q[0]) - 3.0 * dq[0] + 5.0 * math.sin(7.0 * t),
+                         -10.0 * q[2] - 2.0 * dq[2] + 3.0 * math.cos(5.0 * t)])
+
+    def status(self) -> ControllerStatus:
+        return ControllerStatus(self.name, "track", saturated=(False, False))
+
+
+@pytest.mark.parametrize("control_substeps", [1, 2])
+def test_batch_rows_are_episodes_bit_for_bit_with_every_plant_option(
+        table1: ArmModel, control_substeps: int) -> None:
+    """Per-row plants (the benchmark's path): every row of simulate_batch is episode.simulate
+    with its PlantConfig, for every plant option, to the last bit."""
+    x0 = (2.0, 0.8, -0.6, 1.0, -2.0, 1.5)
+    plants = [
+        PlantConfig(),
+        PlantConfig(scale=0.9, settings=(("links.3.inertia", 0.05),), torque_limits=(8.0, 6.0),
+                    damping=(0.1, 0.0, 0.1), coulomb=(0.2, 0.0, 0.2)),
+        PlantConfig(noise_position=0.002, noise_velocity=0.02, seed=9, torque_noise=0.2,
+                    motor_lag=0.5, delay_steps=2),
+        PlantConfig(perturbations=((2, 0.4, 0.03, 3.0), (1, 0.7, 0.02, -2.0)), motor_lag=1.5),
+    ]
+    config = EpisodeConfig(duration=1.2, dt=1e-3 / control_substeps, control_dt=1e-3)
+    law = LoopBatchLaw([Tracker(table1) for _ in plants])
+    batch = simulate_batch(table1, law, np.array([x0] * len(plants)), config, plants)
+    for i, plant in enumerate(plants):
+        single = simulate(table1, Tracker(table1), x0, config, plant)
+        final = np.concatenate([np.pi - np.mod(np.pi - single.q[-1], 2 * np.pi), single.dq[-1]])
+        np.testing.assert_array_equal(batch.final_state[i], final)
+        if not plant.perturbations:     # (the episode's effort holds the pulses too)
+            np.testing.assert_array_equal(batch.peak_effort[i],
+                                          np.abs(single.effort[:, [0, 2]]).max(axis=0))
+    finals = batch.final_state
+    assert all(np.max(np.abs(finals[i] - finals[0])) > 1e-3 for i in range(1, len(plants)))

@@ -32,8 +32,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
-from ..episode import EpisodeError, PlantOptions
+from ..episode import EpisodeError
 
 CATEGORIES = ("model", "velocity_noise", "torque_noise", "motor_lag", "delay", "perturbation")
 LINK_FIELDS = ("mass", "length", "com", "inertia")
@@ -103,14 +104,14 @@ class Case:
     axis: str
     value: float
     repetition: int
-    plant: PlantOptions
+    plant: PlantConfig
 
 
 def _linspace(lo: float, hi: float, steps: int) -> list[float]:
     return [float(v) for v in np.linspace(lo, hi, steps)]
 
 
-def model_cases(model: ArmModel, base: PlantOptions, spec: BenchmarkSpec) -> list[Case]:
+def model_cases(model: ArmModel, base: PlantConfig, spec: BenchmarkSpec) -> list[Case]:
     cases = []
     factors = _linspace(1 - spec.model_range, 1 + spec.model_range, spec.steps)
     for index, link in enumerate(model.params.links, start=1):
@@ -138,7 +139,7 @@ def _seed(spec: BenchmarkSpec, *parts: int) -> int:
     return int(np.random.SeedSequence([spec.seed, *parts]).generate_state(1)[0])
 
 
-def noise_cases(base: PlantOptions, spec: BenchmarkSpec) -> list[Case]:
+def noise_cases(base: PlantConfig, spec: BenchmarkSpec) -> list[Case]:
     cases = []
     for i, sigma in enumerate(_linspace(0.0, spec.velocity_noise_max, spec.steps)):
         for rep in range(spec.noise_repetitions):
@@ -151,12 +152,12 @@ def noise_cases(base: PlantOptions, spec: BenchmarkSpec) -> list[Case]:
     return cases
 
 
-def lag_cases(base: PlantOptions, spec: BenchmarkSpec) -> list[Case]:
+def lag_cases(base: PlantConfig, spec: BenchmarkSpec) -> list[Case]:
     return [Case("motor_lag", "k", k, 0, replace(base, motor_lag=k))
             for k in _linspace(spec.lag_min, spec.lag_max, spec.steps)]
 
 
-def delay_cases(base: PlantOptions, spec: BenchmarkSpec, control_dt: float) -> list[Case]:
+def delay_cases(base: PlantConfig, spec: BenchmarkSpec, control_dt: float) -> list[Case]:
     """Delays in whole control steps: the swept value is the delay actually applied (s)."""
     cases = []
     for delay in _linspace(0.0, spec.delay_max, spec.steps):
@@ -191,14 +192,14 @@ def pulses(spec: BenchmarkSpec, run: int, n: int) -> tuple[tuple[int, float, flo
     return tuple(out)
 
 
-def perturbation_cases(model: ArmModel, base: PlantOptions, spec: BenchmarkSpec
+def perturbation_cases(model: ArmModel, base: PlantConfig, spec: BenchmarkSpec
                        ) -> list[Case]:
     return [Case("perturbation", "run", float(run), run,
                  replace(base, perturbations=pulses(spec, run, model.n)))
             for run in range(spec.perturbations)]
 
 
-def all_cases(model: ArmModel, base: PlantOptions, spec: BenchmarkSpec, control_dt: float,
+def all_cases(model: ArmModel, base: PlantConfig, spec: BenchmarkSpec, control_dt: float,
               categories: tuple[str, ...] = CATEGORIES) -> list[Case]:
     """Every run of the benchmark, in category order."""
     spec.validate()

@@ -21,8 +21,9 @@ import numpy as np
 from arm_controller.base import controller_names, make_controller
 from arm_controller.regions import RegionParameters, in_balance_region
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
-from ..episode import EpisodeConfig, PlantOptions, simulate
+from ..episode import EpisodeConfig, simulate
 from .categories import CATEGORIES, BenchmarkSpec
 from .metrics import METRICS, realai_score, run_metrics
 from .robustness import X0, RobustnessResult, machine_load, run_robustness, write_outputs
@@ -51,7 +52,7 @@ def nominal(model: ArmModel, entry: Entry, limits: Sequence[float] | None,
     """One nominal episode: the metrics, the success and the RealAI score v2."""
     ctrl = make_controller(entry.controller, model, entry.params, limits)
     config = EpisodeConfig(duration=spec.duration, dt=dt)
-    plant = PlantOptions(torque_limits=None if limits is None else tuple(limits))
+    plant = PlantConfig(torque_limits=None if limits is None else tuple(limits))
     result = simulate(model, ctrl, X0, config, plant)
     lengths = [link.length for link in model.params.links]
     active = [int(i) for i in model.active_index]

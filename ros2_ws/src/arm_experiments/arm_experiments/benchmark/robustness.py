@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 from arm_controller.base import make_batch_law
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
-from ..episode import EpisodeConfig, PlantOptions, write_json
+from ..episode import EpisodeConfig, write_json
 from ..sweep import simulate_batch
 from .categories import CATEGORIES, BenchmarkSpec, Case, all_cases, category_fraction
 from .metrics import METRICS
@@ -134,7 +135,7 @@ def run_robustness(model: ArmModel, controller: str, params: Mapping[str, Any],
     config = EpisodeConfig(duration=spec.duration, dt=dt, control_dt=control_dt)
     _, control_period, _ = config.timing()
     limit_tuple = None if limits is None else tuple(float(v) for v in limits)
-    base = PlantOptions(torque_limits=limit_tuple)
+    base = PlantConfig(torque_limits=limit_tuple)
     cases = all_cases(model, base, spec, control_period, categories)
     chunks = [RobustnessChunk(model, controller, dict(params), limit_tuple, group, config,
                               spec.hold) for group in chunk_cases(cases, chunk_size)]
