@@ -623,7 +623,8 @@ class _Setup:
         ends in ``balance`` with every wrapped coordinate below 1e-2."""
         import copy
 
-        from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+        from arm_experiments.episode import EpisodeConfig, simulate
+        from arm_model.plant import PlantConfig
 
         trial = copy.copy(self)
         trial._adopt(stored)
@@ -631,8 +632,8 @@ class _Setup:
         Controller.__init__(ctrl, model, None, self.limits.tolist())
         ctrl._attach(trial)
         limits = self.limits
-        plant = PlantOptions(torque_limits=tuple(limits.tolist())
-                             if np.all(np.isfinite(limits)) else None)
+        plant = PlantConfig(torque_limits=tuple(limits.tolist())
+                            if np.all(np.isfinite(limits)) else None)
         result = simulate(model, ctrl, trial.hanging.tolist(),
                           EpisodeConfig(duration=stored.plan_duration + 5.0), plant)
         final = np.concatenate([wrap_angle(result.q[-1]), result.dq[-1]])

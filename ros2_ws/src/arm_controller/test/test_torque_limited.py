@@ -12,9 +12,10 @@ import math
 import numpy as np
 import pytest
 from arm_controller.base import ControllerError, make_batch_law, make_controller
-from arm_experiments.episode import EpisodeConfig, PlantOptions
+from arm_experiments.episode import EpisodeConfig
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
+from arm_model.plant import PlantConfig
 
 LIMITS = (30.0, 40.0)
 X0_PAPER = [math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0]
@@ -32,7 +33,7 @@ def test_paper_x0_and_hanging_rest_balance_within_limits(model: ArmModel) -> Non
     law = make_batch_law("torque_limited", model, 3, None, LIMITS)
     x0 = np.array([X0_PAPER, HANGING, [2.0, 0.0, -1.0, 0.0, 0.0, 0.0]])
     result = simulate_batch(model, law, x0, EpisodeConfig(duration=20.0, dt=1e-3),
-                            PlantOptions(torque_limits=LIMITS))
+                            PlantConfig(torque_limits=LIMITS))
     assert result.balanced.all(), result.final_mode
     assert np.all(result.time_to_balance <= 25.0)
     assert np.all(result.peak_effort <= np.array(LIMITS) + 1e-9)
@@ -67,7 +68,7 @@ def test_commands_never_exceed_limits_with_noise_and_delay(model: ArmModel) -> N
 def test_deterministic_for_a_fixed_seed(model: ArmModel) -> None:
     """Same seed, same noisy closed loop: identical metrics and final states."""
     config = EpisodeConfig(duration=3.0, dt=1e-3)
-    plant = PlantOptions(torque_limits=LIMITS, noise_velocity=0.01, delay_steps=1, seed=11)
+    plant = PlantConfig(torque_limits=LIMITS, noise_velocity=0.01, delay_steps=1, seed=11)
     x0 = np.array([X0_PAPER, [1.0, 0.0, -2.0, 0.0, 0.0, 0.0]])
     runs = [simulate_batch(model, make_batch_law("torque_limited", model, 2, None, LIMITS),
                            x0, config, plant) for _ in range(2)]

@@ -52,13 +52,14 @@ def test_graph_case_is_shipped_and_flies_without_planning(
         tmp_path: Path) -> None:
     """The swingup node's case (Table 1, 30 / 40 N m, defaults) comes from the package data:
     no planning, and the episode from the paper's x0 balances within 25 s."""
-    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, simulate
+    from arm_model.plant import PlantConfig
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))       # empty cache
     ctrl = _torque_limited(model, None, LIMITS)
     assert ctrl.setup.plan_file.parent == plans.SHIPPED_DIR
     result = simulate(model, ctrl, [math.pi, 0, math.pi / 8, 0, 0, 0],
-                      EpisodeConfig(duration=12.0), PlantOptions(torque_limits=LIMITS))
+                      EpisodeConfig(duration=12.0), PlantConfig(torque_limits=LIMITS))
     assert ctrl.status().mode == "balance"
     assert result.transitions[-1].to_mode == "balance" and result.transitions[-1].time < 25
     assert np.abs(result.commands).max(axis=0).tolist() <= [30.0, 40.0]
