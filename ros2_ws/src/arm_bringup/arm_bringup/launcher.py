@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import re
 import signal
@@ -34,6 +35,7 @@ from typing import Any
 import yaml
 from arm_experiments.bag_report import HEADLINE, report
 from arm_model import ArmModel
+from arm_sim import parameters as sim_parameters
 from arm_tools.launch import ProcessGroup, local_discovery, node_command
 
 from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
@@ -183,31 +185,29 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         return 1
     sim = _node_params(params, "sim_node", extra.get("sim_node", []))
     ctrl = _node_params(params, "swingup", extra.get("swingup", []))
-    model = ArmModel.from_source(str(sim.get("model", "lai2011_table1")))
-    limits = sim.get("torque_limits") or None
+    # The sim's own reading of its parameters: the plant it simulated, its timing.
+    values = sim_parameters.read(sim)
+    model = ArmModel.from_source(values["model"])
+    settings = sim_parameters.sim_settings(values, model)
+    plant = sim_parameters.plant_config(values, model)
+    limits = (plant.torque_limits if plant.torque_limits is not None
+              and all(math.isfinite(v) for v in plant.torque_limits) else None)
     summary, pngs = report(bag_dir, out, model, torque_limits=limits, plots=plots)
     name = str(ctrl.get("controller", "lai2011"))
-    from dataclasses import asdict
 
-    from arm_experiments.episode import PlantOptions, write_json
+    from arm_experiments.episode import write_json
 
     summary.update({
-        "x0": sim.get("initial_state"), "model": model.params.name,
-        # The episode's plant keys; what sim_node has no parameter for keeps its default.
-        "plant": {**asdict(PlantOptions()), "scale": 1.0, "settings": {},
-                  "torque_limits": limits,
-                  "noise_position": sim.get("noise_position", 0.0),
-                  "noise_velocity": sim.get("noise_velocity", 0.0), "seed": sim.get("seed", 0),
-                  "delay_steps": 0},
+        "x0": list(settings.initial_state), "model": model.params.name,
+        "plant": plant.summary(),           # the episode's plant keys
         "controller": name, "parameters": ctrl.get(name, {}),
         "controller_torque_limits": ctrl.get("torque_limits") or None,
-        "dt": float(sim.get("dt") or 1.0 / float(sim.get("rate_hz", 1000.0))),
-        "control_dt": 1.0 / float(sim.get("rate_hz", 1000.0)),
+        "dt": settings.dt, "control_dt": settings.period,
         "diverged_at": None, "wall_time_s": wall,
         # The sim's own count (its statistics line); the launch's wall time includes start-up.
         "real_time_factor": _sim_factor(sim_log,
                                         summary["duration_s"] / max(wall, 1e-9)),
-        "lockstep": bool(sim.get("lockstep", False)), "outcome": outcome,
+        "lockstep": settings.lockstep, "outcome": outcome,
         "composed": compose,
     })
     write_json(out / "summary.json", summary)
