@@ -211,27 +211,29 @@ def _check_foxglove_topics(bag_dir: Path, bag: dict[str, list[tuple[int, Any]]])
 def _headless_balance_time() -> float:
     """The graph's controller and plant in one process (arm_experiments.episode)."""
     from arm_controller.base import make_controller
-    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, simulate
     from arm_model import ArmModel
+    from arm_model.plant import PlantConfig
 
     model = ArmModel.from_source("lai2011_table1")
     ctrl = make_controller("torque_limited", model, None, [30.0, 40.0])
     result = simulate(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
                       EpisodeConfig(duration=20.0, record_every=1000),
-                      PlantOptions(torque_limits=(30.0, 40.0)))
+                      PlantConfig(torque_limits=(30.0, 40.0)))
     return next(tr.time for tr in result.transitions if tr.to_mode == "balance")
 
 
 def _episode_summary(out: Path) -> dict[str, Any]:
     """summary.json of a (short) headless ``armctl episode``, for its keys."""
     from arm_controller.base import make_controller
-    from arm_experiments.episode import EpisodeConfig, PlantOptions, run_episode
+    from arm_experiments.episode import EpisodeConfig, run_episode
     from arm_model import ArmModel
+    from arm_model.plant import PlantConfig
 
     model = ArmModel.from_source("lai2011_table1")
     ctrl = make_controller("lai2011", model, None, [30.0, 40.0])
     run_episode(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
-                EpisodeConfig(duration=0.05), out, PlantOptions(torque_limits=(30.0, 40.0)),
+                EpisodeConfig(duration=0.05), out, PlantConfig(torque_limits=(30.0, 40.0)),
                 plots=False)
     return dict(json.loads((out / "summary.json").read_text()))
 
@@ -332,6 +334,62 @@ def test_lockstep_runs_write_identical_bags(ros_env: dict[str, str], tmp_path: P
     counts = json.loads((tmp_path / "a" / "summary.json").read_text())["message_counts"]
     assert counts["/joint_states"] == 1501 and counts["/effort_controller/commands"] == 1501
     assert counts["/arm_controller/status"] >= 76      # 50 Hz from t = 0, + transitions
+
+
+def test_plant_parameters_make_the_graph_the_headless_episode(ros_env: dict[str, str],
+                                                              tmp_path: Path) -> None:
+    """sim_node with friction, motor lag, delay, torque and velocity noise, a torque pulse on
+    the passive joint and a plant mismatch, all as parameters: in lockstep the graph runs
+    episode.simulate with the PlantConfig those parameters give (arm_sim.parameters), to the
+    last bit: the same states, the same commands, the same applied torques."""
+    import numpy as np
+    import yaml
+    from arm_bringup.graph import params_file
+    from arm_controller.base import make_controller
+    from arm_experiments.episode import EpisodeConfig, simulate
+    from arm_model import ArmModel
+    from arm_model.plant import PlantConfig
+    from arm_sim.parameters import plant_config, read, sim_settings
+
+    plant_sets = {"coulomb": "[0.3, 0.2, 0.1]", "damping": "[0.1, 0.0, 0.1]",
+                  "motor_lag": "0.7", "delay_steps": "2", "torque_noise": "0.2",
+                  "noise_velocity": "0.01", "seed": "5", "perturbations": "[2.0, 0.5, 0.02, 3.0]",
+                  "plant_scale": "1.05", "plant_settings": "['links.2.mass=6.0']"}
+    sets = [*(f"sim_node.{k}={v}" for k, v in plant_sets.items()),
+            "graph_recorder.max_sim_time=1.5", "swingup.compute_time_in_status=false",
+            "swingup.controller=lai2011"]
+    text = _finish(_launch(ros_env, tmp_path / "run", *sets), 180)
+    assert "recorder finished" in text, text
+
+    graph = yaml.safe_load(params_file("swingup").read_text())
+    values = read({**graph["sim_node"]["ros__parameters"],
+                   **{k: yaml.safe_load(v) for k, v in plant_sets.items()}})
+    model = ArmModel.from_source(values["model"])
+    config = plant_config(values, model)
+    x0 = sim_settings(values, model).initial_state
+    swingup = graph["swingup"]["ros__parameters"]
+
+    def headless(plant: PlantConfig) -> Any:
+        ctrl = make_controller("lai2011", model, swingup["lai2011"], swingup["torque_limits"])
+        return simulate(model, ctrl, x0, EpisodeConfig(duration=1.5), plant)
+
+    episode = headless(config)
+    bag = read_bag_with_rosbags(tmp_path / "run" / "bag")
+    states = [m for _, m in bag["/joint_states"]]
+    assert len(states) == len(episode.t) == 1501
+    np.testing.assert_array_equal([m.position for m in states], episode.q)
+    np.testing.assert_array_equal([m.data for _, m in bag["/effort_controller/commands"]],
+                                  episode.commands)
+    # /joint_states k carries the torque applied over the period before it
+    effort = np.array([m.effort for m in states])
+    np.testing.assert_array_equal(effort[1:], episode.effort[:-1])
+    assert np.all(effort[0] == 0.0) and np.max(np.abs(effort[:, 1])) > 2.0   # the pulse
+    # the published rates carry the velocity noise, the angles none (noise_position = 0)
+    noise = np.array([m.velocity for m in states]) - episode.dq
+    assert 0.009 < float(np.std(noise)) < 0.011
+    # and the options mattered: the ideal plant's run is another one
+    ideal = headless(PlantConfig(torque_limits=config.torque_limits))
+    assert np.max(np.abs(ideal.q - episode.q)) > 1e-3
 
 
 @pytest.mark.parametrize("lockstep", [False, True], ids=["real_time", "lockstep"])

@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 from arm_interfaces.srv import SetState
+from arm_sim.parameters import PARAMETERS as SIM_TABLE
 from hypothesis import example, given
 from hypothesis import strategies as st
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -48,9 +49,7 @@ from tests.fuzz.fuzzlib import (
 pytestmark = pytest.mark.ros
 
 CALL_BOUND_S = 15.0     # every service call is answered within this (a loaded machine)
-SIM_PARAMETERS = ["model", "rate_hz", "dt", "initial_state", "command_timeout", "torque_limits",
-                  "noise_position", "noise_velocity", "seed", "lockstep", "lockstep_timeout",
-                  "start_subscribers", "publish_clock", "clock_rate_hz", "energy_rate_hz"]
+SIM_PARAMETERS = [spec.name for spec in SIM_TABLE]
 SWINGUP_PARAMETERS = ["model", "controller", "torque_limits", "status_rate_hz",
                       "compute_time_in_status", "wait_for_recorder", "lai2011.eta1",
                       "lai2011.policy"]
