@@ -3,9 +3,10 @@
 <package format="3">
   <name>arm_sim</name>
   <version>0.1.0</version>
-  <description>Simulator node of the underactuated arm: integrates arm_model at a fixed rate (or in
-    lockstep with the controller), publishes /joint_states and /clock, takes ros2_control-style
-    effort commands, with a command watchdog and reset / set_state / pause / step services.</description>
+  <description>Simulator node of the underactuated arm: steps arm_model's plant at a fixed rate (or
+    in lockstep with the controller), every plant option a parameter, publishes /joint_states and
+    /clock, takes ros2_control-style effort commands, with a command watchdog and reset /
+    set_state / pause / step services.</description>
   <maintainer email="maintainers@example.org">arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
