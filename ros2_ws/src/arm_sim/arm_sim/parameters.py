@@ -38,7 +38,8 @@ TYPES = ("bool", "integer", "double", "string", "double_array", "string_array")
 
 @dataclass(frozen=True)
 class Range:
-    """An interval of allowed numbers (for arrays: of every element), with its unit."""
+    """A numeric interval (for arrays: of every element); ``low_open`` / ``high_open``
+    exclude the bound; ``unit`` for the text (``> 0 Hz``, ``in (0, 2]``)."""
 
     low: float = -math.inf
     high: float = math.inf
@@ -49,27 +50,52 @@ class Range:
     def contains(self, value: float) -> bool:
         above = value > self.low if self.low_open else value >= self.low
         below = value < self.high if self.high_open else value <= self.high
-        return above and below
+        return bool(above and below)
 
-    def text(self) -> str:
-        def bound(v: float) -> str:
-            return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
+    def __contains__(self, value: float) -> bool:
+        return self.contains(value)
 
-        interval = (f"{'(' if self.low_open else '['}{bound(self.low)}, {bound(self.high)}"
-                    f"{')' if self.high_open else ']'}")
-        return f"{interval} {self.unit}".rstrip()
+    def __str__(self) -> str:
+        """``> 0``, ``>= 0`` for half-lines, else ``in [low, high]`` / ``in (low, high)``."""
+        if self.high == math.inf and self.low != -math.inf:
+            text = f"{'>' if self.low_open else '>='} {self.low:g}"
+        elif self.low == -math.inf and self.high != math.inf:
+            text = f"{'<' if self.high_open else '<='} {self.high:g}"
+        else:
+            text = (f"in {'(' if self.low_open or self.low == -math.inf else '['}{self.low:g}, "
+                    f"{self.high:g}{')' if self.high_open or self.high == math.inf else ']'}")
+        return f"{text} {self.unit}".rstrip()
 
 
 @dataclass(frozen=True)
 class ParameterSpec:
     """One parameter: its name, default, ROS 2 type (``TYPES``), allowed range (numbers;
-    for arrays every element's) and description."""
+    for arrays every element's; None: any value of the type) and description."""
 
     name: str
     default: Any
     type: str
     range: Range | None
     description: str
+
+    def __post_init__(self) -> None:
+        if self.type not in TYPES:
+            raise ValueError(f"ParameterSpec {self.name!r}: type must be one of {TYPES} "
+                             f"(got {self.type!r})")
+
+    def constraints(self) -> str:
+        """What the value must be, in words (``a number > 0``, ``a list of numbers, each
+        >= 0``)."""
+        words = _WORDS[self.type]
+        if self.range is None:
+            return words
+        return (f"{words}, each {self.range}" if self.type.endswith("_array")
+                else f"{words} {self.range}")
+
+
+_WORDS = {"bool": "true or false", "integer": "an integer", "double": "a number",
+          "string": "a string", "double_array": "a list of numbers",
+          "string_array": "a list of strings"}
 
 
 def _at_least(low: float, unit: str = "", open_low: bool = False) -> Range:
@@ -148,40 +174,24 @@ def _number(value: Any) -> bool:
 
 
 def check_value(spec: ParameterSpec, value: Any) -> Any:
-    """The value as the node uses it (arrays as tuples, numbers as float / int); SimError
-    naming the parameter, its type and range otherwise."""
+    """The value as the node uses it (arrays as tuples, numbers as float / int, finite);
+    SimError naming the parameter, its type and range otherwise."""
     rng = spec.range
-    where = f" in {rng.text()}" if rng is not None else ""
-    if spec.type == "double":
-        if not _number(value) or not math.isfinite(value) or (rng and not rng.contains(value)):
-            raise SimError(f"parameter {spec.name} must be a number{where} (got {value!r})")
-        return float(value)
-    if spec.type == "integer":
-        if isinstance(value, bool) or not isinstance(value, int) or (
-                rng and not rng.contains(value)):
-            raise SimError(f"parameter {spec.name} must be an integer{where} (got {value!r})")
-        return value
-    if spec.type == "bool":
-        if not isinstance(value, bool):
-            raise SimError(f"parameter {spec.name} must be true or false (got {value!r})")
-        return value
-    if spec.type == "string":
-        if not isinstance(value, str) or not value:
-            raise SimError(f"parameter {spec.name} must be a non-empty string (got {value!r})")
-        return value
+    if spec.type in ("double", "integer", "bool", "string"):
+        ok = {"double": lambda v: _number(v) and math.isfinite(v),
+              "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
+              "bool": lambda v: isinstance(v, bool),
+              "string": lambda v: isinstance(v, str) and v != ""}[spec.type](value)
+        if not ok or (rng is not None and value not in rng):
+            what = "a non-empty string" if spec.type == "string" else spec.constraints()
+            raise SimError(f"parameter {spec.name} must be {what} (got {value!r})")
+        return float(value) if spec.type == "double" else value
     items = _sequence(value)
-    if items is None:
-        kind = "numbers" if spec.type == "double_array" else "strings"
-        raise SimError(f"parameter {spec.name} must be a list of {kind} (got {value!r})")
-    if spec.type == "string_array":
-        if not all(isinstance(v, str) for v in items):
-            raise SimError(f"parameter {spec.name} must be a list of strings (got {value!r})")
-        return tuple(items)
-    if not all(_number(v) and math.isfinite(v) and (rng is None or rng.contains(v))
-               for v in items):
-        raise SimError(f"parameter {spec.name} must be a list of numbers, each finite{where} "
-                       f"(got {value!r})")
-    return tuple(float(v) for v in items)
+    element_ok = ((lambda v: isinstance(v, str)) if spec.type == "string_array" else
+                  (lambda v: _number(v) and math.isfinite(v) and (rng is None or v in rng)))
+    if items is None or not all(element_ok(v) for v in items):
+        raise SimError(f"parameter {spec.name} must be {spec.constraints()} (got {value!r})")
+    return tuple(items) if spec.type == "string_array" else tuple(float(v) for v in items)
 
 
 def _sequence(value: Any) -> list[Any] | None:

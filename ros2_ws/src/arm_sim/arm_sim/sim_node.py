@@ -67,19 +67,17 @@ _INT64_MAX = 2**63 - 1
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """The ROS descriptor of a table entry: description, range (closed, as ROS ranges are;
-    the exact interval in additional_constraints). Numbers are dynamically typed so that
-    `rate_hz:=1000` (an int) is accepted as well as 1000.0."""
-    out = ParameterDescriptor(description=spec.description, dynamic_typing=True)
+    """The ROS descriptor of a table entry: description, what the value must be
+    (additional_constraints: type and exact interval) and the range (closed, as ROS ranges
+    are). Numbers are dynamically typed so that `rate_hz:=1000` (an int) is accepted as well
+    as 1000.0."""
+    out = ParameterDescriptor(description=spec.description, dynamic_typing=True,
+                              additional_constraints=spec.constraints())
     rng = spec.range
-    if rng is None:
-        return out
-    out.additional_constraints = f"{'every element ' if 'array' in spec.type else ''}in " \
-                                 f"{rng.text()}"
-    if spec.type == "double":
+    if rng is not None and spec.type == "double":
         out.floating_point_range = [FloatingPointRange(from_value=float(rng.low),
                                                        to_value=float(rng.high), step=0.0)]
-    elif spec.type == "integer":
+    elif rng is not None and spec.type == "integer":
         high = _INT64_MAX if math.isinf(rng.high) else int(rng.high)
         out.integer_range = [IntegerRange(from_value=int(rng.low), to_value=high, step=0)]
     return out

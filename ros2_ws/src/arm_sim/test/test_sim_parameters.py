@@ -68,26 +68,26 @@ def test_every_plant_option_maps_onto_the_plant_config(model: ArmModel) -> None:
 @pytest.mark.parametrize("name, value, match", [
     ("rate_hz", "fast", "parameter rate_hz must be a number in \\(0, 100000\\] Hz"),
     ("rate_hz", 0.0, "parameter rate_hz must be a number in \\(0, 100000\\] Hz"),
-    ("dt", True, "parameter dt must be a number in \\[0, inf\\) s"),
+    ("dt", True, "parameter dt must be a number >= 0 s"),
     ("initial_state", "pi", "parameter initial_state must be a list of numbers"),
-    ("initial_state", [0.0] * 5 + [2e6], "each finite in \\(-1e\\+06, 1e\\+06\\)"),
+    ("initial_state", [0.0] * 5 + [2e6], "a list of numbers, each in \\(-1e\\+06, 1e\\+06\\)"),
     ("torque_limits", [30, "x"], "parameter torque_limits must be a list of numbers"),
-    ("torque_limits", [30.0, -1.0], "each finite in \\(0, inf\\) N m"),
-    ("seed", -1, "parameter seed must be an integer in \\[0, inf\\)"),
+    ("torque_limits", [30.0, -1.0], "a list of numbers, each > 0 N m"),
+    ("seed", -1, "parameter seed must be an integer >= 0"),
     ("seed", 1.5, "parameter seed must be an integer"),
     ("lockstep", "yes", "parameter lockstep must be true or false"),
     ("command_timeout", None, "parameter command_timeout must be a number"),
-    ("lockstep_timeout", 0.0, "parameter lockstep_timeout must be a number in \\(0, inf\\) s"),
+    ("lockstep_timeout", 0.0, "parameter lockstep_timeout must be a number > 0 s"),
     ("model", "", "parameter model must be a non-empty string"),
-    ("plant_scale", 0.0, "parameter plant_scale must be a number in \\(0, inf\\)"),
+    ("plant_scale", 0.0, "parameter plant_scale must be a number > 0"),
     ("plant_settings", [1.0], "parameter plant_settings must be a list of strings"),
-    ("damping", [-0.1, 0.0, 0.0], "parameter damping must be a list of numbers, each finite "
-                                  "in \\[0, inf\\) N m s/rad"),
+    ("damping", [-0.1, 0.0, 0.0], "parameter damping must be a list of numbers, each >= 0 "
+                                  "N m s/rad"),
     ("coulomb", [math.nan, 0.0, 0.0], "parameter coulomb must be a list of numbers"),
-    ("coulomb_epsilon", 0.0, "parameter coulomb_epsilon must be a number in \\(0, inf\\)"),
+    ("coulomb_epsilon", 0.0, "parameter coulomb_epsilon must be a number > 0 rad/s"),
     ("motor_lag", 2.5, "parameter motor_lag must be a number in \\(0, 2\\]"),
-    ("delay_steps", 1.0, "parameter delay_steps must be an integer in \\[0, inf\\)"),
-    ("torque_noise", -1.0, "parameter torque_noise must be a number in \\[0, inf\\) N m"),
+    ("delay_steps", 1.0, "parameter delay_steps must be an integer >= 0"),
+    ("torque_noise", -1.0, "parameter torque_noise must be a number >= 0 N m"),
     ("perturbations", [1.0, "a"], "parameter perturbations must be a list of numbers"),
     ("no_such_parameter", 1.0, "sim_node has no parameter 'no_such_parameter'"),
 ])
@@ -138,11 +138,11 @@ def test_descriptors_give_type_and_range() -> None:
     assert rate.dynamic_typing and "stepping rate" in rate.description
     assert (rate.floating_point_range[0].from_value,
             rate.floating_point_range[0].to_value) == (0.0, 100_000.0)
-    assert rate.additional_constraints == "in (0, 100000] Hz"
+    assert rate.additional_constraints == "a number in (0, 100000] Hz"
     seed = descriptor(SPECS["seed"])
     assert seed.integer_range[0].from_value == 0 and seed.integer_range[0].to_value > 1e18
     damping = descriptor(SPECS["damping"])
-    assert damping.additional_constraints == "every element in [0, inf) N m s/rad"
+    assert damping.additional_constraints == "a list of numbers, each >= 0 N m s/rad"
     assert not damping.floating_point_range
-    assert descriptor(SPECS["model"]).additional_constraints == ""
+    assert descriptor(SPECS["model"]).additional_constraints == "a string"
     assert set(defaults()) == set(SPECS)
