@@ -210,7 +210,7 @@ def _check_foxglove_topics(bag_dir: Path, bag: dict[str, list[tuple[int, Any]]])
 
 def _headless_balance_time() -> float:
     """The graph's controller and plant in one process (arm_experiments.episode)."""
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, simulate
     from arm_model import ArmModel
     from arm_model.plant import PlantConfig
@@ -225,7 +225,7 @@ def _headless_balance_time() -> float:
 
 def _episode_summary(out: Path) -> dict[str, Any]:
     """summary.json of a (short) headless ``armctl episode``, for its keys."""
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, run_episode
     from arm_model import ArmModel
     from arm_model.plant import PlantConfig
@@ -345,7 +345,7 @@ def test_plant_parameters_make_the_graph_the_headless_episode(ros_env: dict[str,
     import numpy as np
     import yaml
     from arm_bringup.graph import params_file
-    from arm_controller.base import make_controller
+    from arm_controller.registry import make_controller
     from arm_experiments.episode import EpisodeConfig, simulate
     from arm_model import ArmModel
     from arm_model.plant import PlantConfig
