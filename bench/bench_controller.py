@@ -39,9 +39,10 @@ from arm_controller.registry import (
     make_controller,
 )
 from arm_controller.torque_limited import store as plans
-from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+from arm_experiments.episode import EpisodeConfig, simulate
 from arm_experiments.sweep import simulate_batch
 from arm_model import ArmModel, rk4_step, wrap_angle
+from arm_model.plant import PlantConfig
 
 X0 = [math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0]
 
@@ -124,7 +125,7 @@ def bench_controllers(model: ArmModel, seconds: float) -> list[tuple[str, float,
         ctrl = make_controller(name, model, None, LIMITS)
         cpu = time.process_time()
         result = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds),
-                          PlantOptions(torque_limits=LIMITS))
+                          PlantConfig(torque_limits=LIMITS))
         cpu = time.process_time() - cpu
         rows.append((name, seconds / result.wall_time, seconds / cpu))
     return rows
@@ -135,7 +136,7 @@ def bench_torque_limited_step(model: ArmModel, seconds: float) -> tuple[np.ndarr
     Table 1 episode, and the batch law on one trajectory along the same states."""
     ctrl = make_controller("torque_limited", model, None, LIMITS)
     result = simulate(model, ctrl, X0, EpisodeConfig(duration=seconds),
-                      PlantOptions(torque_limits=LIMITS))
+                      PlantConfig(torque_limits=LIMITS))
     law = make_batch_law("torque_limited", model, 1, None, LIMITS)
     perf = time.perf_counter
     states = np.concatenate([result.q, result.dq], axis=1)

@@ -132,15 +132,16 @@ def launch(section: int, sets: list[str], *, compose: bool = False,
 
 def headless(sim_s: float) -> dict[str, float]:
     from arm_controller.registry import make_controller
-    from arm_experiments.episode import EpisodeConfig, PlantOptions, simulate
+    from arm_experiments.episode import EpisodeConfig, simulate
     from arm_model import ArmModel
+    from arm_model.plant import PlantConfig
 
     model = ArmModel.from_source("lai2011_table1")
     ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
     start = time.perf_counter()
     result = simulate(model, ctrl, (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0),
                       EpisodeConfig(duration=sim_s, record_every=10),
-                      PlantOptions(torque_limits=(30.0, 40.0)))
+                      PlantConfig(torque_limits=(30.0, 40.0)))
     wall = time.perf_counter() - start
     return {"steps": result.steps, "wall_s": wall, "steps_per_s": result.steps / wall}
 
@@ -151,12 +152,14 @@ def parts(repeat: int = 3000) -> dict[str, float]:
     from arm_bringup.recorder_core import CLOCK, COMMANDS, JOINT_STATES, Orderer
     from arm_controller.registry import make_controller
     from arm_model import ArmModel
-    from arm_sim.plant import Plant, SimConfig
+    from arm_sim.parameters import plant_config, read, sim_settings
+    from arm_sim.schedule import SimulatedArm
     from arm_tools.bag import BagWriter
     from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, JointStateEncoder
 
     model = ArmModel.from_source("lai2011_table1")
-    plant = Plant(model, SimConfig(torque_limits=(30.0, 40.0)))
+    values = read({"torque_limits": [30.0, 40.0]})
+    sim = SimulatedArm(model, plant_config(values, model), sim_settings(values, model))
     names = ["joint1", "joint2", "joint3"]
     enc, dec, codec = JointStateEncoder(names), JointStateDecoder(names), Float64ArrayCodec()
     ctrl = make_controller("lai2011", model, {"policy": "latched", "eta1": 0.58}, [30.0, 40.0])
@@ -169,10 +172,10 @@ def parts(repeat: int = 3000) -> dict[str, float]:
         return (time.perf_counter() - start) / repeat * 1e6
 
     out: dict[str, float] = {}
-    out["sim: plant.step (RK4, watchdog, saturation)"] = timed(plant.step)
-    state = enc.encode(plant.t_ns, *plant.measurement(), plant.applied)
+    out["sim: plant.step (RK4, watchdog, saturation)"] = timed(sim.step)
+    state = enc.encode(sim.t_ns, *sim.measurement(), sim.plant.applied)
     out["sim: encode JointState"] = timed(
-        lambda: enc.encode(plant.t_ns, *plant.measurement(), plant.applied))
+        lambda: enc.encode(sim.t_ns, *sim.measurement(), sim.plant.applied))
     t, q, dq = dec.decode(state) or (0.0, [], [])
     out["swingup: decode JointState"] = timed(lambda: dec.decode(state))
     out["swingup: lai2011 compute"] = timed(lambda: ctrl.compute(t, np.array(q), np.array(dq)))

@@ -17,8 +17,9 @@ from typing import Any
 
 from arm_controller.registry import make_controller
 from arm_model import ArmModel
+from arm_model.plant import PlantConfig
 
-from .episode import EpisodeConfig, PlantOptions, run_episode, x0_from_text
+from .episode import EpisodeConfig, run_episode, x0_from_text
 from .options import (
     add_executor_options,
     add_model_option,
@@ -57,17 +58,17 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
-                                                    tuple[float, ...] | None, PlantOptions]:
+                                                    tuple[float, ...] | None, PlantConfig]:
     model = ArmModel.from_source(args.model)
     controller_option(args.controller)
     params = key_values(args.params, "--set", numeric=False)
     limits = torque_limits(args.torque_limit, model)
-    plant = PlantOptions(
+    plant = PlantConfig(
         scale=args.plant_scale,
         settings=tuple(key_values(args.plant_set, "--plant-set", numeric=True).items()),
         torque_limits=limits, noise_position=args.noise_position,
         noise_velocity=args.noise_velocity, seed=args.seed, delay_steps=args.delay_steps)
-    plant.validate(len(model.active_joints))
+    plant.validate(model)
     return model, params, limits, plant
 
 

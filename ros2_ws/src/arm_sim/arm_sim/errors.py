@@ -1,11 +1,9 @@
-"""The errors arm_sim raises (ValueError subclasses: the node exits 2 on a bad parameter)."""
-
-from __future__ import annotations
+"""Errors of arm_sim. Both are ValueError subclasses: sim_node exits with code 2 on them."""
 
 
 class SimError(ValueError):
-    """A bad simulator setting or service request (the message names the field and range)."""
+    """A bad sim_node parameter or service request (the message names it and its range)."""
 
 
 class CommandError(SimError):
-    """A malformed effort command (wrong length, NaN or inf): rejected, never integrated."""
+    """A malformed effort command (wrong length, NaN or inf): rejected, never applied."""

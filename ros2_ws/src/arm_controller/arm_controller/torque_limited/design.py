@@ -5,9 +5,9 @@ attraction of the balance LQR, and the acceptance flight of a finished plan.
 (:mod:`.lqr`), the verified level set (:func:`estimate_roa_level`), then plans within
 shrinking torque bounds (:func:`plan_swing_up`, :mod:`.collocation`) until one passes
 :func:`accepts_plan`: the complete controller flies it on the plant from the hanging rest into
-balance. The acceptance flight drives the plant directly, a short loop of the controller's
-``compute_fast`` and one RK4 step (``arm_model.fast3``, the episode's integrator) with the
-torques saturated at the limits.
+balance. The acceptance flight drives the plant directly (``arm_model.plant.Plant``, the one
+the episodes and sim_node step), a short loop of the controller's ``compute_fast`` and one
+period of the plant saturating at the limits.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from arm_model import ArmModel, fast3, rigid, wrap_angle
+from arm_model import ArmModel, rigid, wrap_angle
+from arm_model.plant import Plant, PlantConfig
 
 from arm_controller.errors import ControllerError
 from arm_controller.interface import Controller
@@ -29,8 +30,6 @@ from .collocation import collocate, resample
 from .dynamics import HANGING_ANGLES, HANGING_STATE, Array, rk4, wrapped_error
 from .store import StoredPlan, json_floats, plan_metrics
 
-#: |sum of the state| beyond this: the integration has blown up (the episode's bound)
-DIVERGED = 1e6
 #: s flown after the plan's end by the acceptance test
 ACCEPTANCE_MARGIN_S = 5.0
 #: the acceptance flight's plant step (s), the episode's default
@@ -266,27 +265,26 @@ def accepts_plan(model: ArmModel, stored: StoredPlan, controller: Controller,
                  limits: Array) -> bool:
     """The planner's acceptance test (issue 11: a plan that converged but is not tracked is
     not returned): ``controller``, the complete law flying ``stored``, on the nominal plant
-    saturating at ``limits`` (all of them, or none if one is infinite, as the episode's plant
-    options), from the exact hanging rest for the plan's duration + 5 s, ends in ``balance``
-    with every wrapped coordinate below 1e-2 and without diverging."""
-    lim1, lim3 = (float(v) for v in limits) if np.all(np.isfinite(limits)) else (
-        math.inf, math.inf)
-    step = fast3.make_rk4(fast3.Coefficients3.from_model(model))
+    (``arm_model.plant``) saturating at ``limits`` (all of them, or none if one is infinite,
+    as the episode's plant options), from the exact hanging rest for the plan's duration +
+    5 s, ends in ``balance`` with every wrapped coordinate below 1e-2 and without diverging."""
+    saturation = (tuple(float(v) for v in limits) if np.all(np.isfinite(limits)) else None)
+    plant = Plant(model, PlantConfig(torque_limits=saturation), HANGING_STATE.tolist(),
+                  ACCEPTANCE_DT)
+    actuate, integrate = plant.actuate, plant.integrate
     dt = ACCEPTANCE_DT
     steps = round((stored.plan_duration + ACCEPTANCE_MARGIN_S) / dt)
-    state: tuple[float, ...] = tuple(HANGING_STATE.tolist())
     controller.reset()
     compute = controller.compute_fast
     for k in range(steps + 1):
-        v, w = compute(k * dt, state[:3], state[3:])
+        t = k * dt
+        state = plant.state
+        command = compute(t, state[:3], state[3:])
         if k == steps:
             break
-        tau1 = lim1 if v > lim1 else (-lim1 if v < -lim1 else v)
-        tau3 = lim3 if w > lim3 else (-lim3 if w < -lim3 else w)
-        state = step(*state, tau1, 0.0, tau3, dt)
-        total = sum(state)
-        if not -DIVERGED < total < DIVERGED:     # also catches NaN and inf
-            return False
+        if not integrate(actuate(command, t)):
+            return False            # diverged
+    state = plant.state
     final = np.concatenate([wrap_angle(state[:3]), state[3:]])
     return bool(controller.status().mode == "balance" and np.max(np.abs(final)) < 1e-2)
 
