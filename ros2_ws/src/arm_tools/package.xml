@@ -9,6 +9,7 @@
   <maintainer email="maintainers@example.org">arm maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>arm_model</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>arm_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -31,8 +31,10 @@ import arm_tools.node_main  # noqa: F401 - first: quiet signals during the impor
 from arm_interfaces.srv import Controllability
 from arm_model import ArmParameters, load_model_source
 from arm_model.errors import ArmModelError
+from arm_model.parameter_specs import find_spec
 from arm_tools.node_main import run_node
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from arm_tools.node_parameters import declare_parameters, refuse_unknown_overrides
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -45,10 +47,10 @@ from arm_analysis.remote import (
     load_model,
     prepare_query,
 )
+from arm_analysis.server_parameters import PARAMETERS, WHERE
 from arm_analysis.worker import QueryWorker
 
 _CACHE_SIZE = 128
-_PARAMETERS = ("model", "models_dir", "max_links", "symbolic_budget_s", "warm_up")
 Key = tuple[str, ArmParameters, tuple[int, ...], bool, tuple[float, ...], tuple[str, ...]]
 
 
@@ -56,24 +58,12 @@ class ControllabilityServer(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("controllability_server", **node_options)
-        self.model = str(self.declare_parameter("model", "lai2011_table1", ParameterDescriptor(
-            description="model for requests whose model is empty: a preset, a models_dir "
-            "name or a YAML path (read once at start-up)")).value)
-        self.models_dir = str(self.declare_parameter("models_dir", "", ParameterDescriptor(
-            description="directory of <name>.yaml models requests may name (bare names "
-            "only); empty = presets only")).value)
-        # dynamic_typing: `max_links:=4.0` or `symbolic_budget_s:=2` reach Limits, which
-        # names the parameter and its range, instead of failing in rclpy with a traceback.
-        max_links = self.declare_parameter("max_links", 4, ParameterDescriptor(
-            description="requests for models with more links are rejected (2..10)",
-            dynamic_typing=True)).value
-        budget = self.declare_parameter("symbolic_budget_s", 5.0, ParameterDescriptor(
-            description="seconds of analysis one request may take (0.1..3600); the worker "
-            "process doing it is killed after that", dynamic_typing=True)).value
-        self.limits = Limits(max_links, budget)
-        warm = self.declare_parameter("warm_up", True, ParameterDescriptor(
-            description="answer the default query for `model` once at start-up, so the first "
-            "request does not wait for the symbolic work (a few seconds)")).value
+        p = declare_parameters(self, PARAMETERS)
+        refuse_unknown_overrides(self, WHERE)
+        self.model = str(p["model"])
+        self.models_dir = str(p["models_dir"])
+        self.limits = Limits(p["max_links"], p["symbolic_budget_s"])
+        warm = bool(p["warm_up"])
         self.default_params = self._default_model()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._answers: OrderedDict[Key, dict[str, Any]] = OrderedDict()
@@ -91,7 +81,7 @@ class ControllabilityServer(Node):
         value would undeclare it), with the limit's range when the value is out of it."""
         reasons = []
         for param in params:
-            if param.name not in _PARAMETERS:
+            if find_spec(PARAMETERS, param.name) is None:
                 continue
             problem = ""
             if param.name in ("max_links", "symbolic_budget_s"):

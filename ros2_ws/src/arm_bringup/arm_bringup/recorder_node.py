@@ -38,7 +38,7 @@ import arm_tools.node_main  # noqa: F401 - first: quiet signals during the impor
 from arm_interfaces.msg import ControllerStatus
 from arm_tools.bag import BagWriter
 from arm_tools.node_main import run_node
-from rcl_interfaces.msg import ParameterDescriptor
+from arm_tools.node_parameters import declare_parameters, refuse_unknown_overrides
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -55,6 +55,7 @@ from arm_bringup.recorder_core import (
     StopRule,
     status_mode,
 )
+from arm_bringup.recorder_parameters import PARAMETERS, WHERE
 from arm_bringup.tf_frames import TF_TYPE, TfChain, TfSampler, joint_state_values
 
 ROBOT_DESCRIPTION = "/robot_description"
@@ -75,24 +76,12 @@ MESSAGE_TYPES: dict[str, type] = {
     "arm_interfaces/msg/ControllerStatus": ControllerStatus,
 }
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "output": ("bag", "bag directory (must not exist)"),
-    "storage": ("mcap", "mcap or sqlite3"),
-    "hold_s": (2.0, "stop after balance was held this long (sim s); 0 = never"),
-    "max_sim_time": (0.0, "stop at this sim time (s); 0 = never"),
-    "pair_commands": (True, "stamp command k with state k's time (lockstep)"),
-    "tf_rate_hz": (100.0, "write /tf from the joint states at this rate (Hz of sim time); 0 = off"),
-}
-
-
 class RecorderNode(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("graph_recorder", **node_options)
-        p = {}
-        for name, (default, text) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-            p[name] = self.declare_parameter(name, default, descriptor).value
+        p = declare_parameters(self, PARAMETERS)
+        refuse_unknown_overrides(self, WHERE)
         self.rule = StopRule(float(p["hold_s"]), float(p["max_sim_time"]))
         self.tf_sampler = TfSampler(float(p["tf_rate_hz"]))
         urdf = urdf_file().read_text()

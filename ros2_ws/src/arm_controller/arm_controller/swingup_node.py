@@ -32,9 +32,14 @@ import numpy as np
 from arm_interfaces.msg import ControllerStatus
 from arm_model import ArmModel
 from arm_tools.node_main import run_node
+from arm_tools.node_parameters import (
+    declare_parameters,
+    received_overrides,
+    refuse_unknown_overrides,
+)
 from arm_tools.wire import Float64ArrayCodec, JointStateDecoder, serialize_canonical
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -42,17 +47,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from arm_controller.base import Controller, make_controller
+from arm_controller.swingup_parameters import (
+    PARAMETERS,
+    WHERE,
+    controller_parameters,
+    find_parameter,
+)
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "model": ("lai2011_table1", "the controller's nominal model: preset name or YAML path"),
-    "controller": ("lai2011", "controller name: built-in or an installed package's entry "
-                   "point (group arm_controller.controllers)"),
-    "torque_limits": ([], "controller saturation per active joint (N m); empty = none"),
-    "status_rate_hz": (50.0, "status rate in state time (Hz), besides every transition"),
-    "compute_time_in_status": (True, "false writes 0: lockstep bags become bit-identical"),
-    "wait_for_recorder": (False, "answer the first state only once a recorder listens to the "
-                          "commands and the status (lockstep: its bag then starts at t = 0)"),
-}
 SETTLE_S = 0.5   # a writer sees a match before the reader does: wait this long after it
 _STAMP = struct.Struct("<iI")   # a JointState's header stamp, right after the CDR header
 
@@ -61,28 +62,28 @@ class SwingupNode(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("swingup", **node_options)
-        p = {name: self._declare(name, default, text)
-             for name, (default, text) in PARAMETERS.items()}
+        p = declare_parameters(self, PARAMETERS)
         for key in ("model", "controller"):
-            if not isinstance(p[key], str) or not p[key]:
+            if not p[key]:
                 raise ValueError(f"parameter {key} must be a non-empty string (got {p[key]!r})")
         limits_value = p["torque_limits"]
-        if limits_value and (not isinstance(limits_value, list | tuple) or any(
-                isinstance(v, bool) or not isinstance(v, int | float) for v in limits_value)):
-            raise ValueError(f"parameter torque_limits must be a list of numbers "
-                             f"(got {limits_value!r})")
-        for key in ("compute_time_in_status", "wait_for_recorder"):
-            if not isinstance(p[key], bool):
-                raise ValueError(f"parameter {key} must be true or false (got {p[key]!r})")
-        self.model = ArmModel.from_source(p["model"])
         name = p["controller"]
+        # The controller's parameters from its class's defaults: nothing is built (or planned)
+        # before every override is known to be a parameter of this node.
+        sub = controller_parameters(name)
+        values = declare_parameters(self, sub)
+        refuse_unknown_overrides(self, WHERE, lambda other: find_parameter(other) is not None)
+        unused = [other for other in received_overrides(self) if not self.has_parameter(other)]
+        if unused:
+            self.get_logger().info(f"not running those controllers, so not using "
+                                   f"{', '.join(unused)} (controller is {name!r})")
+        self.model = ArmModel.from_source(p["model"])
         limits = [float(v) for v in limits_value] if limits_value else None
-        defaults = make_controller(name, self.model, None, limits).parameters()
         overrides = {}
-        for key, default in defaults.items():
-            value = self._declare(f"{name}.{key}", default, f"{name} parameter {key}")
-            if value is not None and value != default:
-                overrides[key] = list(value) if isinstance(value, list | tuple) else value
+        for spec in sub:
+            value = values[spec.name]
+            if value is not None and value != spec.default:
+                overrides[spec.name.partition(".")[2]] = value
         self.controller: Controller = make_controller(name, self.model, overrides, limits)
         self.n = self.model.n
         self.names = [f"joint{i + 1}" for i in range(self.n)]
@@ -112,7 +113,7 @@ class SwingupNode(Node):
         self._matched_at = math.inf
         self._gate = (self.create_timer(0.02, self._check_recorder)
                       if p["wait_for_recorder"] else None)
-        self._start_parameters = set(PARAMETERS) | {f"{name}.{key}" for key in defaults}
+        self._start_parameters = {spec.name for spec in (*PARAMETERS, *sub)}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"controller {name!r} on {self.model.params.name} "
                                f"(active joints {list(self.model.active_joints)}), "
@@ -125,10 +126,6 @@ class SwingupNode(Node):
                    f"at start-up only; restart swingup with --ros-args -p {p.name}:=VALUE"
                    for p in params if p.name in self._start_parameters]
         return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
-
-    def _declare(self, name: str, default: Any, text: str) -> Any:
-        descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-        return self.declare_parameter(name, default, descriptor).value
 
     def _warn(self, text: str) -> None:
         now = time.monotonic()
