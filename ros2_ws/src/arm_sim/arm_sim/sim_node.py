@@ -29,10 +29,12 @@ from typing import Any
 import arm_tools.node_main  # noqa: F401 - first: quiet signals during the imports below
 from arm_interfaces.srv import SetState
 from arm_model import ArmModel
+from arm_model.parameter_specs import find_spec
 from arm_tools.node_main import run_node
+from arm_tools.node_parameters import declare_parameters, refuse_unknown_overrides
 from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -41,6 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from arm_sim.parameters import PARAMETERS, WHERE
 from arm_sim.plant import (
     CommandError,
     LockstepGate,
@@ -53,27 +56,6 @@ from arm_sim.plant import (
 COMMANDS = "/effort_controller/commands"
 HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
 
-# name: (default, description). Numbers are dynamically typed so `rate_hz:=1000` (an int)
-# is accepted as well as 1000.0.
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "model": ("lai2011_table1", "arm_model preset name or model YAML path"),
-    "rate_hz": (1000.0, "publication and stepping rate (Hz)"),
-    "dt": (0.0, "integrator (RK4) step, s; 0 = 1/rate_hz; must divide the period"),
-    "initial_state": ([], "[q1..qN, dq1..dqN]; empty = Lai 2011 x0 [pi, 0, pi/8, 0, 0, 0]"),
-    "command_timeout": (0.1, "s of sim time after which a command counts as lost (0 = off)"),
-    "torque_limits": ([], "plant saturation per active joint (N m); empty = the model's own"),
-    "noise_position": (0.0, "Gaussian sigma added to the published angles (rad)"),
-    "noise_velocity": (0.0, "Gaussian sigma added to the published velocities (rad/s)"),
-    "seed": (0, "noise seed"),
-    "lockstep": (False, "step only when the command for the last state arrived (or timeout)"),
-    "lockstep_timeout": (1.0, "wall s to wait for that command before stepping anyway"),
-    "start_subscribers": (1, "lockstep: /joint_states subscribers to wait for before t = 0"),
-    "publish_clock": (False, "publish /clock and stamp messages with sim time (on in lockstep)"),
-    "clock_rate_hz": (0.0, "rate of /clock (Hz, in sim time); 0 = every step"),
-    "energy_rate_hz": (50.0, "rate of ~/energy (Hz, in sim time); 0 = off"),
-}
-
-
 def _stamp(t_ns: int) -> Time:
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
@@ -82,10 +64,8 @@ class SimNode(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("sim_node", **node_options)
-        p = {}
-        for name, (default, text) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-            p[name] = self.declare_parameter(name, default, descriptor).value
+        p = declare_parameters(self, PARAMETERS)
+        refuse_unknown_overrides(self, WHERE)
         config = config_from_parameters(p)
         if not isinstance(p["model"], str) or not p["model"]:
             raise SimError(f"parameter model must be a preset name or YAML path "
@@ -205,7 +185,8 @@ class SimNode(Node):
         value would undeclare it), with the range it breaks when it is out of range."""
         reasons = []
         for param in params:
-            if param.name not in PARAMETERS:
+            spec = find_spec(PARAMETERS, param.name)
+            if spec is None:
                 continue
             value = param.value
             value = list(value) if isinstance(value, array.array) else value
@@ -215,7 +196,7 @@ class SimNode(Node):
                 problem = ""
             except (ValueError, TypeError) as exc:
                 problem = f"{exc}; "
-            reasons.append(f"parameter {param.name} ({PARAMETERS[param.name][1]}): {problem}"
+            reasons.append(f"parameter {param.name} ({spec.description}): {problem}"
                            "read at start-up only; restart sim_node with "
                            f"--ros-args -p {param.name}:=VALUE to change it")
         return SetParametersResult(successful=not reasons, reason="; ".join(reasons))

@@ -211,9 +211,9 @@ def test_real_time_schedule_catches_up_and_skips() -> None:
 
 
 def _defaults() -> dict[str, object]:
-    from arm_sim.sim_node import PARAMETERS
+    from arm_sim.parameters import PARAMETERS
 
-    return {name: default for name, (default, _text) in PARAMETERS.items()}
+    return {spec.name: spec.default for spec in PARAMETERS}
 
 
 def test_node_parameters_map_to_the_config() -> None:
@@ -241,7 +241,7 @@ def test_sim_node_exits_2_on_a_bad_parameter() -> None:
 
     from arm_tools.launch import node_command
 
-    for arg, message in (("rate_hz:=-5.0", "rate_hz must be in (0, 100000]"),
+    for arg, message in (("rate_hz:=-5.0", "rate_hz must be a number in (0, 100000]"),
                          ("model:=no_such_arm", "no_such_arm")):
         result = subprocess.run(node_command("arm_sim", "sim_node", ["--ros-args", "-p", arg]),
                                 capture_output=True, text=True, timeout=60)
