@@ -33,9 +33,10 @@ from typing import Any
 
 import yaml
 from arm_model import ArmModel
+from arm_model.parameter_specs import nearest_name
 from arm_tools.launch import ProcessGroup, local_discovery, node_command
 
-from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
+from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, check_parameter, params_file
 from arm_bringup.report import HEADLINE, report
 
 CONTAINER = "graph_container"   # arm_bringup.compose
@@ -43,17 +44,53 @@ VIEW = "view"                    # armctl view, with --view
 
 
 def _overrides(items: list[str] | None, graph: tuple[NodeSpec, ...]) -> dict[str, list[str]]:
-    names = {spec.name for spec in graph}
+    """``--set NODE.PARAM=VALUE`` as ``-p PARAM:=VALUE`` per node, each checked against the
+    node's parameter table first (name, type, range): ValueError naming it, nothing started."""
+    specs = {spec.name: spec for spec in graph}
     out: dict[str, list[str]] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         node, dot, param = key.partition(".")
         if not sep or not dot or not param:
             raise ValueError(f"--set takes NODE.PARAM=VALUE (got {item!r})")
-        if node not in names:
-            raise ValueError(f"--set {item!r}: unknown node {node!r}; nodes: {sorted(names)}")
+        if node not in specs:
+            near = nearest_name(node, specs)
+            hint = f"; did you mean {near!r}?" if near else ""
+            raise ValueError(f"--set {item!r}: unknown node {node!r}{hint} Nodes: "
+                             f"{sorted(specs)}")
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--set {item!r}: cannot parse {value!r} as YAML") from exc
+        try:
+            check_parameter(specs[node], param, parsed)
+        except ValueError as exc:
+            raise ValueError(f"--set {item!r}: {exc}") from exc
         out.setdefault(node, []).append(f"{param}:={value}")
     return out
+
+
+def _flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{lai2011: {eta1: 0.58}}`` -> ``{"lai2011.eta1": 0.58}`` (ROS parameter names)."""
+    out: dict[str, Any] = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def check_params_file(path: Path, graph: tuple[NodeSpec, ...]) -> None:
+    """Every parameter of the graph's file is one of its node's (the nodes check it again)."""
+    data = yaml.safe_load(path.read_text()) or {}
+    for spec in graph:
+        section = (data.get(spec.name) or {}).get("ros__parameters") or {}
+        for name, value in _flatten(section).items():
+            try:
+                check_parameter(spec, name, value)
+            except ValueError as exc:
+                raise ValueError(f"{path}: {exc}") from exc
 
 
 def _node_params(path: Path, node: str, extra: list[str]) -> dict[str, Any]:
@@ -105,6 +142,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         raise ValueError(f"output bag {str(bag_dir)!r} already exists: choose a new --out")
     extra = _overrides(sets, graph)
     params = params_file(graph_name)
+    check_params_file(params, graph)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     recorder = next(spec for spec in graph if spec.ends_run)
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")

@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 import yaml
 from arm_bringup.graph import SWINGUP, params_file, urdf_file
+from arm_bringup.launcher import check_params_file
 
 SRC = Path(__file__).resolve().parents[2]
 PACKAGES = sorted(p.parent for p in SRC.glob("*/package.xml"))
@@ -60,46 +61,17 @@ def test_colcon_builds_every_ament_python_package(tmp_path: Path) -> None:
         assert (share / rel).read_bytes() == (SRC / "arm_bringup" / rel).read_bytes()
 
 
-def _declared(node: str) -> set[str]:
-    """Parameter names a node declares (its module's PARAMETERS table)."""
-    if node == "sim_node":
-        from arm_sim.sim_node import PARAMETERS
-    elif node == "swingup":
-        # The node declares <controller>.<name> for the chosen controller; the file may hold
-        # sections for any registered one (the others are ignored, as in rclpy).
-        from arm_controller.base import _REGISTRY, controller_names
-        from arm_controller.swingup_node import PARAMETERS as SWINGUP_PARAMETERS
-
-        names = set(SWINGUP_PARAMETERS)
-        for controller in controller_names():
-            names |= {f"{controller}.{k}" for k in _REGISTRY[controller].defaults}
-        return names
-    elif node == "graph_recorder":
-        from arm_bringup.recorder_node import PARAMETERS
-    else:
-        return {"model"}
-    return set(PARAMETERS)
-
-
-def _flatten(data: dict, prefix: str = "") -> set[str]:
-    out = set()
-    for key, value in data.items():
-        if isinstance(value, dict):
-            out |= _flatten(value, f"{prefix}{key}.")
-        else:
-            out.add(f"{prefix}{key}")
-    return out
-
-
-def test_parameters_file_names_only_declared_parameters() -> None:
+def test_parameters_file_names_only_declared_parameters(tmp_path: Path) -> None:
+    """Every name in the graph file is in its node's table; the launcher checks a file the same
+    way before it starts anything (and the nodes refuse unknown overrides themselves)."""
     data = yaml.safe_load(params_file().read_text())
     assert set(data) == {spec.name for spec in SWINGUP}
-    for node, section in data.items():
-        given = _flatten(section["ros__parameters"])
-        unknown = given - _declared(node)
-        assert not unknown, f"{node}: {sorted(unknown)} are not parameters of the node"
-    sim = data["sim_node"]["ros__parameters"]
-    assert sim["lockstep"] is True and sim["start_subscribers"] == 2
+    check_params_file(params_file(), SWINGUP)
+    data["swingup"]["ros__parameters"]["lai2011"]["eta"] = 0.58
+    typo = tmp_path / "typo.yaml"
+    typo.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=r"unknown parameter 'lai2011\.eta' for swingup"):
+        check_params_file(typo, SWINGUP)
 
 
 def test_urdf_matches_the_model() -> None:
