@@ -40,6 +40,9 @@ from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, check_parameter, params
 from arm_bringup.report import HEADLINE, report
 
 CONTAINER = "graph_container"   # arm_bringup.compose
+EXIT_USAGE = 2                   # a node's exit code for bad parameters (arm_tools.node_main)
+# rclpy's console format: [LEVEL] [time] [logger]: message
+_LOGGED_ERROR = re.compile(r"^\[(?:ERROR|FATAL)\] \[[^\]]*\] \[[^\]]*\]: (.*)$")
 VIEW = "view"                    # armctl view, with --view
 
 
@@ -110,6 +113,19 @@ def _node_params(path: Path, node: str, extra: list[str]) -> dict[str, Any]:
 def _sim_factor(log: Path, fallback: float) -> float:
     found = re.findall(r"real-time factor ([\d.]+)", log.read_text()) if log.exists() else []
     return float(found[-1]) if found else fallback
+
+
+def error_line(log: Path) -> str:
+    """Why a node died, from its log: its last ERROR/FATAL message (without rclpy's level,
+    time and name prefix), else the last line of a traceback, else its last line."""
+    lines = [line.strip() for line in
+             (log.read_text(errors="replace").splitlines() if log.exists() else [])]
+    lines = [line for line in lines if line]
+    for line in reversed(lines):
+        found = _LOGGED_ERROR.match(line)
+        if found:
+            return found.group(1)
+    return lines[-1] if lines else "(its log is empty)"
 
 
 def view_command(port: int, sim: dict[str, Any]) -> list[str]:
@@ -195,6 +211,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
             names.append(VIEW)
         print(f"armctl launch: started {names} (logs in {out / 'logs'})", flush=True)
         ender = CONTAINER if compose else recorder.name
+        dead: tuple[str, int | None] | None = None
         try:
             first = group.wait_any(timeout_s)
             code = None if first is None else group.returncodes()[first]
@@ -204,6 +221,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
                 outcome = "recorder finished"
             else:
                 outcome = f"{first!r} exited with code {code}"
+                dead = (first, code)
         except KeyboardInterrupt:
             outcome = "interrupted"
         if ender in group.running():
@@ -216,6 +234,14 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         log.close()
     wall = time.monotonic() - started
     print(f"armctl launch: {outcome} after {wall:.1f} s", flush=True)
+    if dead is not None:
+        name, code = dead
+        log_path = out / "logs" / f"{CONTAINER if compose else name}.log"
+        why = f"{name}: {error_line(log_path)} (log {log_path})"
+        if code == EXIT_USAGE:     # the node refused its parameters: nothing ran
+            print(f"armctl: error: {why}", file=sys.stderr, flush=True)
+            return EXIT_USAGE
+        print(f"armctl launch: {why}", flush=True)
     if not (bag_dir / "metadata.yaml").exists():
         print(f"armctl launch: no bag was written; see {out / 'logs'}", flush=True)
         return 1

@@ -48,3 +48,24 @@ def test_known_names_pass_the_check() -> None:
         "swingup": ["controller:=lai2011", "lai2011.eta1:=0.58", "torque_limited.max_rate:=25",
                     "use_sim_time:=true"],
         "sim_node": ["rate_hz:=500"], "graph_recorder": ["hold_s:=0"]}
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("setting, compose, message", [
+    ("swingup.controller=foo", False, "swingup: unknown controller 'foo'; available: "),
+    ("sim_node.dt=0.0003", True, "graph_container: dt must be > 0 and divide the period"),
+])
+def test_a_node_that_refuses_its_parameters_is_named_with_its_error(
+        tmp_path: Path, ros_env: dict[str, str], setting: str, compose: bool,
+        message: str) -> None:
+    """Issue 21 item 5: a value only the node can judge (a controller name, dt against the
+    rate) ends the launch with the node's own error line and exit 2, no report."""
+    out = tmp_path / "out"
+    result = subprocess.run([*ARMCTL, "launch", "arm_bringup", "swingup", "--out", str(out),
+                             "--set", setting, "--timeout", "120",
+                             *(["--compose"] if compose else [])],
+                            env=ros_env, capture_output=True, text=True, timeout=180)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert f"armctl: error: {message}" in result.stderr, result.stderr
+    assert "joint_states" not in result.stdout + result.stderr   # no report of an empty bag
+    assert not (out / "summary.json").exists()
