@@ -401,7 +401,7 @@ def test_malformed_commands_are_rejected(nodes: Nodes, probe: Probe) -> None:
 @pytest.mark.parametrize("arg, message", [
     ("controller:=no_such_law", "unknown controller 'no_such_law'"),
     ("status_rate_hz:=-1.0", "parameter status_rate_hz must be a number > 0"),
-    ("lai2011.eta1:=-3.0", "eta1"),
+    ("torque_limited.exit_factor:=-3.0", "exit_factor must be in (0, inf]"),   # the default law
     ("torque_limits:=[30.0]", "torque_limits must be 2 positive values"),
 ])
 def test_swingup_exits_2_on_a_bad_parameter(ros_env: dict[str, str], arg: str,

@@ -79,3 +79,29 @@ def test_plain_peer_sees_the_sim_in_real_time_and_uses_its_services(
     codes = nodes.stop()
     assert codes == {"sim": 0, "server": 0}, codes
     assert "steps/s" in nodes.log("sim")                       # the statistics line on exit
+
+
+HAND_RUN_BOUND_S = 30.0   # wall s from the first state; nominal 9.2 s of sim time (see below)
+
+
+def test_the_two_node_hand_run_balances_in_real_time(nodes: Nodes,
+                                                     ros_env: dict[str, str]) -> None:
+    """Issue 21 item 4: `ros2 run arm_sim sim_node` and `ros2 run arm_controller swingup`
+    with their defaults only, in real time, balance the arm: a plain peer sees the status
+    mode `balance` with every joint within 0.05 rad of upright and at rest.
+
+    The bound: torque_limited balances at t = 9.2 s from x0 (its lockstep and headless runs);
+    by hand the sim swings freely until swingup is up, the posture phase needs longer when
+    the controller misses states (keep-last-1 on a loaded machine), hence 30 s of wall time.
+    """
+    nodes.start("sim", "arm_sim", "sim_node")
+    nodes.start("swingup", "arm_controller", "swingup")
+    seen = _peer(ros_env, "balance", str(HAND_RUN_BOUND_S), timeout=HAND_RUN_BOUND_S + 90)
+    codes = nodes.stop()
+    stats = [line for line in nodes.log("sim").splitlines() if "state->command" in line]
+    print(f"hand run: {seen}; sim: {stats}")
+    assert seen["balanced"], (seen, nodes.log("swingup")[-2000:])
+    assert seen["modes"][-1] == "balance" and "pumping" in seen["modes"], seen
+    assert codes == {"sim": 0, "swingup": 0}, codes
+    assert "controller 'torque_limited'" in nodes.log("swingup")
+    assert "torque limits [30.0, 40.0] N m" in nodes.log("swingup")

@@ -3,6 +3,9 @@
     python plain_peer.py hz SECONDS            /joint_states rate, stamp gaps over SECONDS
     python plain_peer.py controllability       one /arm_analysis/controllability request
     python plain_peer.py set_state Q1,Q2,Q3    /sim_node/set_state, then look for that state
+    python plain_peer.py balance SECONDS       wall s from the first /joint_states until the
+                                               controller's status says balance and the arm
+                                               is upright (at most SECONDS)
 
 Prints one JSON object on stdout. Written as any ROS 2 user would, so the tests that run it
 show the project's nodes work with an ordinary client on the same graph.
@@ -12,11 +15,13 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import sys
 import time
 from typing import Any
 
 import rclpy
+from arm_interfaces.msg import ControllerStatus
 from arm_interfaces.srv import Controllability, SetState
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -103,6 +108,51 @@ def set_state(node: Node, position: list[float]) -> dict[str, Any]:
             "following": after[:50]}
 
 
+def _wrapped(angle: float) -> float:
+    return math.remainder(angle, 2 * math.pi)
+
+
+UPRIGHT_RAD, UPRIGHT_RAD_S = 0.05, 0.5   # every joint this close to upright (q = 0), at rest
+
+
+def balance(node: Node, seconds: float) -> dict[str, Any]:
+    """Watch /joint_states and /arm_controller/status as any user's node would."""
+    latest: list[JointState] = []
+    mode = [""]
+    first: list[float] = []
+
+    def on_state(msg: JointState) -> None:
+        if not first:
+            first.append(time.monotonic())
+        latest[:] = [msg]
+
+    def on_status(msg: ControllerStatus) -> None:
+        mode[0] = msg.mode
+
+    node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=10))
+    node.create_subscription(ControllerStatus, "/arm_controller/status", on_status,
+                             QoSProfile(depth=10))
+    deadline = time.monotonic() + WAIT_S
+    while not first:
+        if time.monotonic() > deadline:
+            return {"error": f"no /joint_states in {WAIT_S} s"}
+        rclpy.spin_once(node, timeout_sec=0.1)
+    modes: list[str] = []
+    while time.monotonic() - first[0] < seconds:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if mode[0] and (not modes or modes[-1] != mode[0]):
+            modes.append(mode[0])
+        state = latest[0]
+        upright = (all(abs(_wrapped(q)) < UPRIGHT_RAD for q in state.position)
+                   and all(abs(v) < UPRIGHT_RAD_S for v in state.velocity))
+        if mode[0] == "balance" and upright:
+            return {"balanced": True, "after_s": time.monotonic() - first[0], "modes": modes,
+                    "position": list(state.position), "velocity": list(state.velocity),
+                    "stamp_s": _stamp_ns(state) * 1e-9}
+    return {"balanced": False, "after_s": time.monotonic() - first[0], "modes": modes,
+            "position": list(latest[0].position)}
+
+
 def main(argv: list[str]) -> int:
     rclpy.init()
     node = Node("plain_peer")
@@ -113,8 +163,11 @@ def main(argv: list[str]) -> int:
             out = controllability(node)
         elif argv[0] == "set_state":
             out = set_state(node, [float(v) for v in argv[1].split(",")])
+        elif argv[0] == "balance":
+            out = balance(node, float(argv[1]))
         else:
-            raise SystemExit(f"unknown mode {argv[0]!r}: hz, controllability or set_state")
+            raise SystemExit(f"unknown mode {argv[0]!r}: hz, controllability, set_state or "
+                             "balance")
         print(json.dumps(out), flush=True)
     finally:
         node.destroy_node()

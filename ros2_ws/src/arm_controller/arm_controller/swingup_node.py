@@ -13,7 +13,8 @@ JointState layout is deserialized in full); the status is a message with zeroed 
 With ``wait_for_recorder`` the first state is answered only once a recorder is matched on the
 commands and the status (plus half a second), so a lockstep bag holds every command from t = 0.
 
-Parameters: ``model``, ``controller``, ``torque_limits``, ``status_rate_hz``,
+Parameters (the table :mod:`arm_controller.swingup_parameters`): ``model``, ``controller``
+(default ``torque_limited``), ``torque_limits`` (default: the model's own), ``status_rate_hz``,
 ``compute_time_in_status``, ``wait_for_recorder`` and every parameter of the chosen controller
 as ``<controller>.<name>`` (e.g. ``lai2011.eta1``), with the controller's defaults. Any
 controller an installed package declares in the entry-point group ``arm_controller.controllers``
@@ -52,6 +53,7 @@ from arm_controller.swingup_parameters import (
     WHERE,
     controller_parameters,
     find_parameter,
+    model_torque_limits,
 )
 
 SETTLE_S = 0.5   # a writer sees a match before the reader does: wait this long after it
@@ -78,7 +80,8 @@ class SwingupNode(Node):
             self.get_logger().info(f"not running those controllers, so not using "
                                    f"{', '.join(unused)} (controller is {name!r})")
         self.model = ArmModel.from_source(p["model"])
-        limits = [float(v) for v in limits_value] if limits_value else None
+        limits = ([float(v) for v in limits_value] if limits_value
+                  else model_torque_limits(self.model))
         overrides = {}
         for spec in sub:
             value = values[spec.name]
@@ -117,6 +120,7 @@ class SwingupNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"controller {name!r} on {self.model.params.name} "
                                f"(active joints {list(self.model.active_joints)}), "
+                               f"torque limits {limits or 'none'} N m, "
                                f"parameters {overrides or 'default'}")
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import contextlib
 
+import numpy as np
+from arm_model import ArmModel
 from arm_model.parameter_specs import POSITIVE, ParameterSpec, find_spec, spec_for_value
 
 from .base import ControllerError, controller_class
@@ -21,11 +23,16 @@ NODE = "swingup"
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model", "lai2011_table1", "string", None,
                   "the controller's nominal model: preset name or YAML path"),
-    ParameterSpec("controller", "lai2011", "string", None,
+    # The defaults are a working hand run (issue 21 item 4): torque_limited at the model's
+    # own limits (30 / 40 N m for lai2011_table1, whose swing-up plan ships with the package)
+    # balances from Lai's x0 in real time; controller:=lai2011 runs the paper's law with its
+    # printed gains (which does not balance within 100 s at 30 / 40 N m).
+    ParameterSpec("controller", "torque_limited", "string", None,
                   "controller name: built-in or an installed package's entry point (group "
                   "arm_controller.controllers)"),
     ParameterSpec("torque_limits", [], "double_array", POSITIVE,
-                  "controller saturation per active joint (N m); empty = none"),
+                  "controller saturation per active joint (N m); empty = the model's own "
+                  "(none where the model has none)"),
     ParameterSpec("status_rate_hz", 50.0, "double", POSITIVE,
                   "status rate in state time (Hz), besides every transition"),
     ParameterSpec("compute_time_in_status", True, "bool", None,
@@ -38,6 +45,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 #: Where a user finds the list (named in the error for an unknown parameter).
 WHERE = ("table: arm_controller/swingup_parameters.py, controller parameters "
          "<controller>.<name> from the controller's defaults; README: swingup parameters")
+
+
+def model_torque_limits(model: ArmModel) -> list[float] | None:
+    """The model's own limits on its active joints (``torque_limits`` empty), None if it
+    sets none; a joint without a limit gets inf."""
+    limits = model.torque_limits()[list(model.active_index)]
+    return [float(v) for v in limits] if np.any(np.isfinite(limits)) else None
 
 
 def controller_parameters(controller: str) -> tuple[ParameterSpec, ...]:
