@@ -45,7 +45,7 @@ PEER = ROOT / "tests" / "peers" / "plain_peer.py"
 ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
 STATS = re.compile(r"(\d+) steps \(([\d.]+) s sim time\) in ([\d.]+) s wall: (\d+) steps/s.*"
                    r"late periods (\d+), skipped periods (\d+).*"
-                   r"latency p50 ([\d.na]+) us p99 ([\d.na]+) us")
+                   r"latency(?: p50 ([\d.]+) us p99 ([\d.]+) us|: no commands)")
 
 
 def _env(section: int, **extra: str) -> dict[str, str]:
@@ -78,7 +78,8 @@ def _stats(text: str) -> dict[str, float]:
     if match is None:
         raise RuntimeError(f"no statistics line from sim_node in:\n{text[-2000:]}")
     keys = ("steps", "sim_s", "wall_s", "steps_per_s", "late", "skipped", "p50_us", "p99_us")
-    return {k: float(v) for k, v in zip(keys, match.groups(), strict=True)}
+    return {k: float("nan" if v is None else v)      # nan: the sim got no commands
+            for k, v in zip(keys, match.groups(), strict=True)}
 
 
 def realtime(seconds: float) -> dict[str, Any]:

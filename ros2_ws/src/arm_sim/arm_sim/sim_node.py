@@ -55,6 +55,7 @@ from arm_sim.plant import (
 
 COMMANDS = "/effort_controller/commands"
 HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
+WAITING_LOG_S = 5.0     # lockstep before t = 0: say what the sim waits for this often
 
 def _stamp(t_ns: int) -> Time:
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
@@ -103,6 +104,7 @@ class SimNode(Node):
         self.started = not self.lockstep
         self.rejected = 0
         self._matched_at = math.inf
+        self._waiting_said = -math.inf
         self._last_reject_warning = -math.inf
 
         # Reliable with a deep writer history: a sample Fast DDS dropped on the way to a lagging
@@ -145,14 +147,17 @@ class SimNode(Node):
         wall = time.monotonic() - self._wall_start
         steps = self.plant.steps
         lat = sorted(self.latencies)
-        p50 = lat[len(lat) // 2] * 1e6 if lat else math.nan
-        p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6 if lat else math.nan
+        if lat:
+            p50 = lat[len(lat) // 2] * 1e6
+            p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6
+            latency = f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)"
+        else:
+            latency = "latency: no commands"
         return (f"{steps} steps ({self.plant.t:.3f} s sim time) in {wall:.3f} s wall: "
                 f"{steps / wall if wall > 0 else 0:.0f} steps/s, real-time factor "
                 f"{self.plant.t / wall if wall > 0 else 0:.2f}, late periods "
                 f"{self.schedule.late}, skipped periods {self.schedule.skipped}, rejected "
-                f"commands {self.rejected}, state->command "
-                f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)")
+                f"commands {self.rejected}, state->command {latency}")
 
     # -- publishing -----------------------------------------------------------------
     def _publish(self) -> None:
@@ -212,7 +217,13 @@ class SimNode(Node):
         if not self.started:
             # Lockstep starts once the controller (and recorder) listen, so t = 0 is seen;
             # the writer sees a match before the reader side does, hence the extra half second.
-            if self._subscribers() < self.start_subscribers:
+            subscribers = self._subscribers()
+            if now - self._waiting_said >= WAITING_LOG_S:     # at once, then every few s
+                self._waiting_said = now
+                self.get_logger().info(
+                    f"lockstep: waiting for {self.start_subscribers} /joint_states "
+                    f"subscriber(s) before t = 0 (start_subscribers; {subscribers} now)")
+            if subscribers < self.start_subscribers:
                 self._matched_at = math.inf
             elif self._matched_at == math.inf:
                 self._matched_at = now
