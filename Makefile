@@ -86,6 +86,7 @@ lint: $(BUILT) $(ENV_SH)
 demo: $(BUILT) $(ENV_SH)
 	rm -rf out/demo
 	$(IN_WS) armctl launch arm_bringup swingup --out out/demo --timeout 600
+	@$(PY) -c 'import json, sys; sys.exit(0 if json.load(open("out/demo/summary.json"))["balanced"] else "make demo: the arm did not balance (out/demo/summary.json)")'
 	$(IN_WS) armctl bag animate out/demo/bag --out out/demo/arm.gif --fps 15 --width 420
 
 bench: $(BUILT) $(ENV_SH)

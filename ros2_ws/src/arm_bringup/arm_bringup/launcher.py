@@ -8,7 +8,15 @@ stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the c
 range. The run ends when the recorder stops (balance held for ``--hold`` s or
 ``max_sim_time``), when ``--timeout`` s of wall time pass, on Ctrl-C, or when a node dies;
 then ``OUT/summary.json`` (``armctl episode``'s bag keys) and PNG plots are made from the bag.
-Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad arguments.
+
+Exit codes, the same rule as ``armctl episode``: 0 when the run completed (the recorder's stop
+rule ended it) and its bag and summary are written, whether or not the arm balanced (the
+summary's ``balanced`` says, and the printed headline); 1 when it could not complete (a node
+died, ``--timeout``, Ctrl-C); 2 for bad arguments, a node refusing its parameters included.
+
+``--realtime`` runs the sim in real time at 1 kHz instead of lockstep (the recorder still
+records, commands stamped with the newest state's time): for watching the run live, e.g. with
+``--view``; lockstep runs several times faster than real time.
 
 ``--view [--view-port P]`` also starts ``armctl view`` (:mod:`arm_bringup.live_view`, the
 Foxglove WebSocket server on 127.0.0.1:P, log ``OUT/logs/view.log``) as one more process of
@@ -40,6 +48,7 @@ from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, check_parameter, params
 from arm_bringup.report import HEADLINE, report
 
 CONTAINER = "graph_container"   # arm_bringup.compose
+REALTIME_SIM = ["lockstep:=false", "rate_hz:=1000.0"]   # --realtime
 EXIT_USAGE = 2                   # a node's exit code for bad parameters (arm_tools.node_main)
 # rclpy's console format: [LEVEL] [time] [logger]: message
 _LOGGED_ERROR = re.compile(r"^\[(?:ERROR|FATAL)\] \[[^\]]*\] \[[^\]]*\]: (.*)$")
@@ -140,7 +149,7 @@ def view_command(port: int, sim: dict[str, Any]) -> list[str]:
 
 def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
               sets: list[str] | None = None, plots: bool = True, compose: bool = False,
-              view_port: int | None = None) -> int:
+              view_port: int | None = None, realtime: bool = False) -> int:
     if package != PACKAGE or graph_name not in GRAPHS:
         raise ValueError(f"no graph {graph_name!r} in package {package!r}; known: "
                          f"{[f'{PACKAGE} {g}' for g in GRAPHS]}")
@@ -164,6 +173,11 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
     if hold_s is not None:
         extra[recorder.name].append(f"hold_s:={hold_s}")
+    if realtime:
+        # The sim steps on the wall clock; the recorder pairs each command with the newest
+        # state (the controller may skip states in real time). --set values still win.
+        extra.setdefault("sim_node", [])[:0] = REALTIME_SIM
+        extra[recorder.name].insert(0, "pair_commands:=false")
     if view_port is not None:
         sim0 = _node_params(params, "sim_node", extra.get("sim_node", []))
         if sim0.get("lockstep"):
@@ -277,7 +291,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     write_json(out / "summary.json", summary)
     print(json.dumps({k: summary.get(k) for k in HEADLINE}, indent=1, default=str))
     print(f"wrote {out / 'summary.json'}, {bag_dir} and {len(pngs)} plots", flush=True)
-    return 0 if summary["balanced"] else 1
+    return 0 if outcome == "recorder finished" else 1
 
 
 def register_launch(sub: Any) -> None:
@@ -301,6 +315,9 @@ def register_launch(sub: Any) -> None:
                         "log logs/view.log)")
     parser.add_argument("--view-port", type=int, default=None,
                         help="the view's port (implies --view; default 8765, 0 = a free one)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="the sim in real time at 1 kHz instead of lockstep (for watching "
+                        "it live, e.g. with --view); the recorder still records")
 
     def run(args: argparse.Namespace) -> int:
         from arm_bringup.view_cli import DEFAULT_PORT
@@ -309,6 +326,6 @@ def register_launch(sub: Any) -> None:
                 else DEFAULT_PORT if args.view else None)
         return run_graph(args.package, args.graph, args.out, args.timeout, args.hold,
                          args.sets, plots=not args.no_plots, compose=args.compose,
-                         view_port=port)
+                         view_port=port, realtime=args.realtime)
 
     parser.set_defaults(func=run)
