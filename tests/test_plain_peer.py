@@ -81,7 +81,7 @@ def test_plain_peer_sees_the_sim_in_real_time_and_uses_its_services(
     assert "steps/s" in nodes.log("sim")                       # the statistics line on exit
 
 
-HAND_RUN_BOUND_S = 30.0   # wall s from the first state; nominal 9.2 s of sim time (see below)
+HAND_RUN_BOUND_S = 40.0   # wall s from the first state; nominal 9.2 s of sim time (see below)
 
 
 def test_the_two_node_hand_run_balances_in_real_time(nodes: Nodes,
@@ -91,8 +91,11 @@ def test_the_two_node_hand_run_balances_in_real_time(nodes: Nodes,
     mode `balance` with every joint within 0.05 rad of upright and at rest.
 
     The bound: torque_limited balances at t = 9.2 s from x0 (its lockstep and headless runs);
-    by hand the sim swings freely until swingup is up, the posture phase needs longer when
-    the controller misses states (keep-last-1 on a loaded machine), hence 30 s of wall time.
+    by hand the sim swings freely until swingup is up, and on a loaded machine the controller
+    answers only part of the states (keep-last-1: 49 % at load 9, balanced after 21.3 s with
+    one aborted swing). Starved further (steal time 50-77 %, under 30 % answered, stalls past
+    the 0.1 s watchdog) it stays in posture: headless, torque_limited never leaves posture
+    with a 4 ms control period (`armctl episode --control-dt 0.004`), 2 ms is still exact.
     """
     nodes.start("sim", "arm_sim", "sim_node")
     nodes.start("swingup", "arm_controller", "swingup")
