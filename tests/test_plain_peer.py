@@ -95,7 +95,8 @@ def test_the_two_node_hand_run_balances_in_real_time(nodes: Nodes,
     answers only part of the states (keep-last-1: 49 % at load 9, balanced after 21.3 s with
     one aborted swing). Starved further (steal time 50-77 %, under 30 % answered, stalls past
     the 0.1 s watchdog) it stays in posture: headless, torque_limited never leaves posture
-    with a 4 ms control period (`armctl episode --control-dt 0.004`), 2 ms is still exact.
+    with a 3 or 4 ms control period (`armctl episode --control-dt 0.003`); at 2 ms it
+    balances at 9.2 s.
     """
     nodes.start("sim", "arm_sim", "sim_node")
     nodes.start("swingup", "arm_controller", "swingup")
