@@ -7,7 +7,9 @@ A package adds a verb with an entry point in the group ``armctl.verbs``::
 The named callable receives the ``argparse`` sub-parsers object and adds its parser, setting
 ``func`` (``args -> int`` exit code) with ``set_defaults``. The ``reproduce`` verb is shared: a
 package adds a target with an entry point in ``armctl.reproducers`` naming a callable
-``(out_dir: pathlib.Path) -> int``.
+``(out_dir: pathlib.Path) -> int``; its module may define ``EXPECTED_DURATION`` (text, a
+measured wall time), printed before the run starts, and the measured duration is printed at
+the end.
 
 Exit codes: bad input is ``armctl: error: ...`` with exit code 2 (every validation error in
 the project is a ``ValueError``/``TypeError`` subclass that names the field and its range); a
@@ -46,6 +48,7 @@ if _AS_PROGRAM:
     signal.signal(signal.SIGTERM, _exit_at_once)
 
 import argparse  # noqa: E402 - after the signal guard on purpose
+import time  # noqa: E402
 from collections.abc import Callable, Sequence  # noqa: E402
 from importlib.metadata import entry_points  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -59,6 +62,10 @@ EXIT_USAGE = 2
 EXIT_NOT_FOUND = 1
 
 
+def _minutes(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds:.0f} s ({seconds / 60:.1f} min)"
+
+
 def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     targets = {ep.name: ep for ep in entry_points(group=REPRODUCERS_GROUP)}
     parser = sub.add_parser("reproduce", help="reproduce a paper and write a markdown report")
@@ -67,7 +74,16 @@ def _add_reproduce(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> 
 
     def run(args: argparse.Namespace) -> int:
         reproducer: Callable[[Path], int] = targets[args.target].load()
-        return reproducer(args.out)
+        # A reproducer's module may say how long a run takes (EXPECTED_DURATION, measured).
+        expected = getattr(sys.modules.get(targets[args.target].module), "EXPECTED_DURATION",
+                           None)
+        print(f"armctl reproduce {args.target}: starting, report in {args.out}"
+              + (f"; expected duration {expected}" if expected else ""), flush=True)
+        start = time.monotonic()
+        code = reproducer(args.out)
+        print(f"armctl reproduce {args.target}: finished in "
+              f"{_minutes(time.monotonic() - start)} (exit {code})", flush=True)
+        return code
 
     parser.set_defaults(func=run)
 
