@@ -585,6 +585,8 @@ class _Setup:
             if not replan and marker.is_file():
                 raise ControllerError(f"{marker.read_text().strip()} (remembered in {marker}; "
                                       "`armctl plan ... --force` searches again)")
+            print(plans.planning_notice(model.params.name, limits.tolist(), self.key),
+                  file=sys.stderr, flush=True)
             try:
                 stored = self._compute(model, settings, limits)
             except ControllerError as exc:
@@ -661,7 +663,8 @@ class _Setup:
     def _compute(self, model: ArmModel, settings: Mapping[str, Any],
                  limits: Array) -> plans.StoredPlan:
         import control  # planning only: a slow import
-        from tqdm import tqdm
+
+        from .progress import progress_bar  # planning only: imports tqdm
 
         dt = settings["plan_dt"]
         e0 = model.upright_energy
@@ -676,9 +679,9 @@ class _Setup:
         a_h, b_h = model.linearize(q_eq=_HANGING)
         k_h, _, _ = control.lqr(a_h, b_h, np.diag(settings["q_hanging"]),
                                 np.diag(settings["r_hanging"]) @ r_scale)
-        label = f"torque_limited: planning {model.params.name} at {planning.tolist()} N m"
-        with tqdm(total=len(_CANDIDATES) + 1, desc=label, unit="step",
-                  file=sys.stderr) as bar:
+        label = (f"planning {model.params.name} at "
+                 f"{', '.join(f'{v:.4g}' for v in planning)} N m")
+        with progress_bar(total=len(_CANDIDATES) + 1, desc=label, unit="step") as bar:
             bar.set_postfix_str("region of attraction")
             level = settings["roa_level"]
             if level is None:

@@ -29,7 +29,7 @@ import math
 import os
 import sys
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,6 +50,20 @@ def cache_dir() -> Path:
     """``$XDG_CACHE_HOME/arm_controller/plans`` (``~/.cache/...`` when unset or empty)."""
     root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(root) / "arm_controller" / "plans"
+
+
+#: How long planning takes here (README "Measured here": 51-61 s for lai2011_table1 at 30 / 40
+#: N m, 12 s for it at 48 / 48 N m); told to the user before a plan starts.
+PLANNING_TIME = ("usually 10-60 s here, minutes when it has to retry within smaller bounds")
+
+
+def planning_notice(model_name: str, limits: Sequence[float], key: str) -> str:
+    """What is said before planning starts: that it starts, how long it may take, and where
+    the plan will be cached."""
+    return (f"torque_limited: no stored swing-up plan for {model_name} at "
+            f"{[round(float(v), 6) for v in limits]} N m (key {key}); planning one now, "
+            f"{PLANNING_TIME}; it will be cached as {cache_dir() / f'plan-{key}.npz'} "
+            "(`armctl plan --list` lists the stored plans)")
 
 
 def _floats(values: Any) -> list[float | str]:
