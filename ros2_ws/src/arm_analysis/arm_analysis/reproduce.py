@@ -25,6 +25,9 @@ from .vibration import flexible_model, vibration_test
 
 Array = NDArray[np.floating[Any]]
 PRESET = "chen2007_table1"
+#: Printed by `armctl reproduce` before the run (measured: 229 s of wall time, 37 s of CPU, at
+#: nice 19 with load 10 on the 2-core machine; 2026-12-19).
+EXPECTED_DURATION = "1-4 min (37 s of CPU; 229 s of wall time on a loaded 2-core machine)"
 SEED = 20070391          # the paper's DOI suffix: any fixed seed would do
 
 
