@@ -20,7 +20,14 @@ import yaml
 from arm_controller.base import ControllerError, controller_class, make_controller
 from arm_model import ArmModel
 
-from .episode import EpisodeConfig, EpisodeError, PlantOptions, run_episode, x0_from_text
+from .episode import (
+    EpisodeConfig,
+    EpisodeError,
+    PlantOptions,
+    check_state,
+    run_episode,
+    x0_from_text,
+)
 
 SubParsers = argparse._SubParsersAction
 
@@ -109,11 +116,19 @@ def parse_common(args: argparse.Namespace) -> tuple[ArmModel, dict[str, Any],
 
 
 def _episode(args: argparse.Namespace) -> int:
+    # Everything is checked before the controller is built: building it may plan (minutes).
     model, params, limits, plant = parse_common(args)
-    controller = make_controller(args.controller, model, params, limits)
-    x0 = x0_from_text(args.x0)
+    try:
+        x0 = check_state(x0_from_text(args.x0), model.n).tolist()
+    except EpisodeError as exc:
+        raise EpisodeError(f"--x0: {exc}") from exc
     config = EpisodeConfig(duration=args.duration, dt=args.dt, control_dt=args.control_dt,
                            record_every=args.record_every, status_rate_hz=args.status_rate)
+    config.timing()
+    if (args.out / "bag").exists():
+        raise EpisodeError(f"output bag {str(args.out / 'bag')!r} already exists: choose a new "
+                           "--out")
+    controller = make_controller(args.controller, model, params, limits)
     summary = run_episode(model, controller, x0, config, args.out, plant, plots=not args.no_plots)
     keys = ("balanced", "time_to_balance", "mode_entered_at", "peak_effort",
             "saturated_fraction", "final_state_max_abs", "final_energy_error",
