@@ -121,3 +121,12 @@ def test_every_readme_armctl_option_is_in_the_verbs_help(words: list[str]) -> No
         if option.startswith("--"):
             assert re.search(rf"(?<![\w-]){re.escape(option)}(?![\w-])", help_text), \
                 f"`{' '.join(words)}`: {option} is not in `armctl {' '.join(path)} --help`"
+
+
+def test_the_leaderboards_default_output_is_not_the_tracked_doc() -> None:
+    """Issue 21 item 10: a plain `armctl benchmark leaderboard` overwrote docs/leaderboard.md."""
+    args = _armctl_parser().parse_args(["benchmark", "leaderboard"])
+    assert args.out == Path("out/leaderboard.md")
+    docs = [words for words in readme_armctl_commands() if words[1:3] == ["benchmark",
+                                                                          "leaderboard"]]
+    assert docs and all("docs/leaderboard.md" in words for words in docs), docs

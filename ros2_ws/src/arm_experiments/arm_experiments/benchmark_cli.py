@@ -132,8 +132,9 @@ def register_benchmark(sub: SubParsers) -> None:
 
     board = verbs.add_parser("leaderboard", help="nominal metrics and robustness of every "
                              "registered controller -> markdown")
-    board.add_argument("--out", type=Path, default=Path("docs/leaderboard.md"),
-                       help="markdown file (default docs/leaderboard.md)")
+    board.add_argument("--out", type=Path, default=Path("out/leaderboard.md"),
+                       help="markdown file (default out/leaderboard.md; --out "
+                       "docs/leaderboard.md regenerates the committed one)")
     board.add_argument("--work", type=Path, default=Path("out/leaderboard"),
                        help="per-controller robustness outputs (default out/leaderboard)")
     _add_shared(board)
