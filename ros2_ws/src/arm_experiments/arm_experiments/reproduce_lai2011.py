@@ -49,6 +49,8 @@ RK4_REAL_AXIS_LIMIT = 2.785   # |lambda dt| where classical RK4 stops being stab
 #: The opt-in safety exit of the latched policy (NOT in Lai 2011; the former default).
 SAFETY_ANGLE = math.pi / 3
 SWEEP_POINTS = 20
+#: Printed by `armctl reproduce` before the run: docs/reproduction-lai2011.md's measured run.
+EXPECTED_DURATION = "about 5.5 min (327 s of wall time in the run of docs/reproduction-lai2011.md)"
 SWEEP_DURATION = 100.0
 SETTLED = 1e-3                # "settled": wrapped max |x| below this until the end of the run
 _SWEEP_MARK = "<!-- sweep section -->"

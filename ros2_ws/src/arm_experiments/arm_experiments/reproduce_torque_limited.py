@@ -32,6 +32,9 @@ from arm_model import ArmModel
 from .episode import EpisodeConfig, PlantOptions, simulate
 from .sweep import BatchResult, SweepGrid, simulate_batch
 
+#: Printed by `armctl reproduce` before the run: docs/torque-limited.md's measured runs.
+EXPECTED_DURATION = ("about 16 min on a free 2-core machine, 64 min (3857 s) on a loaded one "
+                     "at nice 15 (docs/torque-limited.md)")
 X0_PAPER = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
 LIMITS_T1 = (30.0, 40.0)
 #: Table 2 limits as fractions r of the arm's E0 (tau1 = r E0, tau3 = 4/3 r E0; Table 1's

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib
 from importlib.metadata import EntryPoint
 from pathlib import Path
 from typing import Any
@@ -36,3 +37,11 @@ def test_reproduce_prints_the_expected_and_the_measured_duration(
                         "expected duration about 0.2 s here")
     assert lines[-1] == "armctl reproduce fake: finished in 0 s (exit 0)"
     assert (tmp_path / "r" / "report.md").exists()
+
+
+def test_every_installed_reproducer_says_how_long_it_takes() -> None:
+    targets = {ep.name: ep for ep in cli.entry_points(group=cli.REPRODUCERS_GROUP)}
+    assert {"lai2011", "chen2007", "torque_limited"} <= set(targets)
+    for name, ep in targets.items():
+        expected = getattr(importlib.import_module(ep.module), "EXPECTED_DURATION", None)
+        assert isinstance(expected, str) and any(c.isdigit() for c in expected), name
