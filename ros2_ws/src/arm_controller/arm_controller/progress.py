@@ -50,6 +50,7 @@ def progress_bar(*, file: IO[str] | None = None, disable: bool = False,
     stream = sys.stderr if file is None else file
     if _is_terminal(stream):
         return tqdm(file=stream, disable=disable, **kwargs)
+    kwargs.pop("mininterval", None)      # a terminal's redraw rate: not for a log
     return tqdm(file=LineStream(stream), disable=disable, mininterval=interval_s,
                 maxinterval=max(interval_s, 10.0), ncols=PLAIN_COLUMNS, ascii=True,
                 dynamic_ncols=False, **kwargs)

@@ -393,7 +393,7 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
             model: str = "lai2011_table1", torque_limits: Sequence[float] | None = None,
             width_px: int = 480, progress: bool = True) -> dict[str, Any]:
     """Write the animation; returns what was drawn (frames, geometry source, size)."""
-    from tqdm import tqdm
+    from arm_controller.progress import progress_bar  # tqdm: imported only here
 
     bag, out = Path(bag), Path(out)
     _positive(fps, "--fps")
@@ -436,8 +436,8 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
     writer = gif_writer(out, fps) if suffix == ".gif" else mp4_writer(out, fps, fig.size)
     written = 0
     try:
-        with writer as write, tqdm(total=n, unit="frame", desc=f"animate {out.name}",
-                                   disable=not progress, mininterval=0.5) as bar:
+        with writer as write, progress_bar(total=n, unit="frame", desc=f"animate {out.name}",
+                                           disable=not progress, mininterval=0.5) as bar:
             for t_ns, sample, mode in sampled_states(bag, scan, order, fps, speed):
                 write(fig.draw((t_ns - scan.t0_ns) * 1e-9, sample, mode, trail_len))
                 written += 1
@@ -448,7 +448,7 @@ def animate(bag: Path, out: Path, fps: float = 30.0, speed: float = 1.0,
     finally:
         fig.close()
     return {"frames": written, "size": fig.size, "geometry": geometry.source,
-            "limits": limits, "duration_s": (scan.t1_ns - scan.t0_ns) * 1e-9}
+            "limits": limits, "duration_s": (scan.t1_ns - scan.t0_ns) / 1e9}
 
 
 def _limits_arg(text: str | None) -> list[float] | None:

@@ -40,6 +40,20 @@ from arm_model import ArmModel
 from .bag_io import COMMANDS, JOINT_STATES, STATUS, BagData, read_bag
 
 SWING_MODES = ("posture", "pumping", "balance")
+
+
+def _seconds(t_ns: int) -> float:
+    """A stamp in seconds, the double nearest to it: 3295000000 ns is 3.295, where
+    ``t_ns * 1e-9`` gives 3.2950000000000004."""
+    return t_ns / 1e9
+
+
+def _ns_rounded(seconds: float) -> float:
+    """A time difference of stamps, rounded to their resolution (1 ns): 11.199, not
+    11.199000000000002."""
+    return round(float(seconds), 9)
+
+
 #: the summary keys ``armctl bag report`` and ``armctl launch`` print
 HEADLINE = ("balanced", "time_to_balance", "peak_effort", "integral_tau_squared_total",
             "saturated_fraction", "final_energy_error", "message_counts")
@@ -56,7 +70,7 @@ def summarize(data: BagData, model: ArmModel, torque_limits: Sequence[float] | N
     previous = ""
     for s in statuses:
         if s.mode != previous:
-            transitions.append({"time": s.t_ns * 1e-9, "from": previous, "to": s.mode,
+            transitions.append({"time": _seconds(s.t_ns), "from": previous, "to": s.mode,
                                 "condition": s.last_transition,
                                 "energy_error": s.energy_error})
             previous = s.mode
@@ -104,9 +118,9 @@ def summarize(data: BagData, model: ArmModel, torque_limits: Sequence[float] | N
         "final_state": final_state.tolist(),
         "final_state_max_abs": float(np.abs(final_state).max()),
         "final_energy_error": final_error,
-        "balance_held_s": float(t[-1] - last_balance) if balanced and last_balance is not None
-        else 0.0,
-        "duration_s": float(t[-1] - t[0]),
+        "balance_held_s": _ns_rounded(t[-1] - last_balance)
+        if balanced and last_balance is not None else 0.0,
+        "duration_s": _ns_rounded(t[-1] - t[0]),
         "active_joints": list(model.active_joints),
         "message_counts": {topic: data.counts.get(topic, 0)
                            for topic in (JOINT_STATES, COMMANDS, STATUS)},

@@ -80,10 +80,11 @@ def run_chunks(fn: Callable[[T], R], chunks: Sequence[T], executor: str = "local
 
 
 def _run_local(fn: Callable[[T], R], items: list[T], progress: bool, desc: str) -> list[R]:
-    from tqdm import tqdm
+    from arm_controller.progress import progress_bar  # tqdm: imported only here
 
     out: list[R] = []
-    with tqdm(total=len(items), unit="chunk", desc=desc or None, disable=not progress) as bar:
+    with progress_bar(total=len(items), unit="chunk", desc=desc or None,
+                      disable=not progress) as bar:
         for item in items:
             out.append(fn(item))
             bar.update(1)
@@ -108,8 +109,8 @@ def _http_address() -> str:
 
 def _run_dask(fn: Callable[[T], R], items: list[T], scheduler: str | None,
               workers: int | None, progress: bool, desc: str) -> list[R]:
+    from arm_controller.progress import progress_bar  # tqdm: imported only here
     from distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
 
     cluster: Any = None
     if scheduler is None:
@@ -134,8 +135,8 @@ def _run_dask(fn: Callable[[T], R], items: list[T], scheduler: str | None,
         futures = client.map(fn, items, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
         out: list[Any] = [None] * len(items)
-        with tqdm(total=len(items), unit="chunk", desc=desc or None,
-                  disable=not progress) as bar:
+        with progress_bar(total=len(items), unit="chunk", desc=desc or None,
+                          disable=not progress) as bar:
             try:
                 for future in as_completed(futures):
                     out[index[future.key]] = future.result()   # raises the chunk's error

@@ -417,10 +417,10 @@ def run_sweep(model: ArmModel, controller: str, params: Mapping[str, Any],
     desc = f"sweep {controller} B={x0.shape[0]}"
     if executor == "local":
         # In process: the bar counts control steps (finer than chunks).
-        from tqdm import tqdm
+        from arm_controller.progress import progress_bar  # tqdm: imported only here
 
-        with tqdm(total=steps * len(chunks), unit="step", disable=not progress,
-                  desc=desc) as bar:
+        with progress_bar(total=steps * len(chunks), unit="step", disable=not progress,
+                          desc=desc) as bar:
             parts = [simulate_chunk(c, bar.update) for c in chunks]
     else:
         if scheduler is None and len(chunks) < default_workers(workers):

@@ -1,0 +1,22 @@
+"""Progress in a log (issue 21 item 11): a verb's bar written to a pipe or file is a few whole
+short lines, not one line of carriage-return redraws (10 kB seen for one plan)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ARMCTL = [sys.executable, "-m", "arm_tools.cli"]
+
+
+def test_a_sweeps_progress_in_a_pipe_is_whole_lines(ros_env: dict[str, str],
+                                                    tmp_path: Path) -> None:
+    result = subprocess.run([*ARMCTL, "sweep", "--controller", "lai2011", "--points", "2",
+                             "--duration", "2", "--out", str(tmp_path / "sweep")],
+                            env=ros_env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    bar = [line for line in result.stderr.splitlines() if line.startswith("sweep lai2011")]
+    assert "\r" not in result.stderr, result.stderr[:500]
+    assert len(bar) >= 2 and all(len(line) <= 100 for line in bar), bar
+    assert "100%" in bar[-1] and "2000/2000" in bar[-1], bar[-1]
