@@ -27,5 +27,5 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 #: Where a user finds the list (named in the error for an unknown parameter).
-WHERE = ("table: arm_analysis/server_parameters.py; README: controllability_server "
-         "parameters")
+WHERE = ("table: arm_analysis/server_parameters.py; README, Nodes: "
+         "controllability_server")

@@ -21,4 +21,4 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 #: Where a user finds the list (named in the error for an unknown parameter).
-WHERE = "table: arm_bringup/recorder_parameters.py; README: graph_recorder parameters"
+WHERE = "table: arm_bringup/recorder_parameters.py; README, Nodes: graph_recorder"

@@ -44,7 +44,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 
 #: Where a user finds the list (named in the error for an unknown parameter).
 WHERE = ("table: arm_controller/swingup_parameters.py, controller parameters "
-         "<controller>.<name> from the controller's defaults; README: swingup parameters")
+         "<controller>.<name> from the controller's defaults; README, Nodes: swingup")
 
 
 def model_torque_limits(model: ArmModel) -> list[float] | None:

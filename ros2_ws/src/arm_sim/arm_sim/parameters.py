@@ -46,4 +46,4 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 #: Where a user finds this list (named in the error for an unknown parameter).
-WHERE = "table: arm_sim/parameters.py; README: sim_node parameters"
+WHERE = "table: arm_sim/parameters.py; README, Nodes: sim_node"
