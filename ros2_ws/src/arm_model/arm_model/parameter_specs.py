@@ -33,30 +33,36 @@ class ParameterSpecError(ValueError):
 
 @dataclass(frozen=True)
 class Range:
-    """A numeric interval; ``lo_open``/``hi_open`` exclude the bound (printed ``> 0``,
-    ``in [2, 10]``)."""
+    """A numeric interval; ``low_open``/``high_open`` exclude the bound; ``unit`` for the
+    text (printed ``> 0 Hz``, ``in [2, 10]``)."""
 
-    lo: float = -math.inf
-    hi: float = math.inf
-    lo_open: bool = False
-    hi_open: bool = False
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    unit: str = ""
 
-    def __contains__(self, value: float) -> bool:
-        above = value > self.lo if self.lo_open else value >= self.lo
-        below = value < self.hi if self.hi_open else value <= self.hi
+    def contains(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
         return bool(above and below)
 
+    def __contains__(self, value: float) -> bool:
+        return self.contains(value)
+
     def __str__(self) -> str:
-        """``> 0``, ``>= 0`` for half-lines, else ``in [lo, hi]`` / ``in (lo, hi)``."""
-        if self.hi == math.inf and self.lo != -math.inf:
-            return f"{'>' if self.lo_open else '>='} {self.lo:g}"
-        if self.lo == -math.inf and self.hi != math.inf:
-            return f"{'<' if self.hi_open else '<='} {self.hi:g}"
-        return (f"in {'(' if self.lo_open or self.lo == -math.inf else '['}{self.lo:g}, "
-                f"{self.hi:g}{')' if self.hi_open or self.hi == math.inf else ']'}")
+        """``> 0``, ``>= 0`` for half-lines, else ``in [low, high]`` / ``in (low, high)``."""
+        if self.high == math.inf and self.low != -math.inf:
+            text = f"{'>' if self.low_open else '>='} {self.low:g}"
+        elif self.low == -math.inf and self.high != math.inf:
+            text = f"{'<' if self.high_open else '<='} {self.high:g}"
+        else:
+            text = (f"in {'(' if self.low_open or self.low == -math.inf else '['}{self.low:g}, "
+                    f"{self.high:g}{')' if self.high_open or self.high == math.inf else ']'}")
+        return f"{text} {self.unit}".rstrip()
 
 
-POSITIVE = Range(0.0, math.inf, lo_open=True)
+POSITIVE = Range(0.0, math.inf, low_open=True)
 NON_NEGATIVE = Range(0.0, math.inf)
 
 

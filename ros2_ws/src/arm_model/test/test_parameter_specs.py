@@ -17,7 +17,7 @@ from arm_model.parameter_specs import (
     unknown_parameter_message,
 )
 
-RATE = ParameterSpec("rate_hz", 1000.0, "double", Range(0.0, 1e5, lo_open=True), "rate (Hz)")
+RATE = ParameterSpec("rate_hz", 1000.0, "double", Range(0.0, 1e5, low_open=True), "rate (Hz)")
 LIMITS = ParameterSpec("torque_limits", [], "double_array", POSITIVE, "N m")
 SEED = ParameterSpec("seed", 0, "integer", NON_NEGATIVE, "noise seed")
 

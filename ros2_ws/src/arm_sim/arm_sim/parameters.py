@@ -16,7 +16,7 @@ NODE = "sim_node"
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model", "lai2011_table1", "string", None,
                   "arm_model preset name or model YAML path"),
-    ParameterSpec("rate_hz", 1000.0, "double", Range(0.0, 100_000.0, lo_open=True),
+    ParameterSpec("rate_hz", 1000.0, "double", Range(0.0, 100_000.0, low_open=True),
                   "publication and stepping rate (Hz)"),
     ParameterSpec("dt", 0.0, "double", NON_NEGATIVE,
                   "integrator (RK4) step, s; 0 = 1/rate_hz; must divide the period"),
