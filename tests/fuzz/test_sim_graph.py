@@ -52,8 +52,8 @@ SIM_PARAMETERS = ["model", "rate_hz", "dt", "initial_state", "command_timeout", 
                   "noise_position", "noise_velocity", "seed", "lockstep", "lockstep_timeout",
                   "start_subscribers", "publish_clock", "clock_rate_hz", "energy_rate_hz"]
 SWINGUP_PARAMETERS = ["model", "controller", "torque_limits", "status_rate_hz",
-                      "compute_time_in_status", "wait_for_recorder", "lai2011.eta1",
-                      "lai2011.policy"]
+                      "compute_time_in_status", "wait_for_recorder",
+                      "torque_limited.max_rate", "torque_limited.plan_source"]   # the default law
 N_JOINTS, N_ACTIVE = 3, 2
 
 
