@@ -16,7 +16,8 @@ import numpy as np
 from arm_model import ArmModel
 from arm_model.parameter_specs import POSITIVE, ParameterSpec, find_spec, spec_for_value
 
-from .base import ControllerError, controller_class
+from .errors import ControllerError
+from .registry import controller_class
 
 NODE = "swingup"
 
