@@ -35,9 +35,14 @@ def sh_blocks(text: str) -> list[list[str]]:
 
 
 def setup_line() -> str:
-    lines = [line for block in sh_blocks(README.read_text()) for line in block
-             if re.match(r"^source \S*env\.sh\b", line)]
-    assert len(lines) == 1, f"the README shows {len(lines)} `source ...env.sh` lines: {lines}"
+    """The README's set-up line: ``source ...env.sh`` alone (with a comment); other lines
+    that start with it (the two-terminal recipe) must source the same file."""
+    sourcing = [line for block in sh_blocks(README.read_text()) for line in block
+                if re.match(r"^source \S*env\.sh\b", line)]
+    lines = [line for line in sourcing if re.match(r"^source \S*env\.sh\s*(#.*)?$", line)]
+    assert len(lines) == 1, f"the README shows {len(lines)} set-up lines: {lines}"
+    command = lines[0].split("#")[0].strip()
+    assert all(line.startswith(command + " ") for line in sourcing), sourcing
     return lines[0]
 
 
