@@ -51,8 +51,8 @@ pytestmark = pytest.mark.ros
 CALL_BOUND_S = 15.0     # every service call is answered within this (a loaded machine)
 SIM_PARAMETERS = [spec.name for spec in SIM_TABLE]
 SWINGUP_PARAMETERS = ["model", "controller", "torque_limits", "status_rate_hz",
-                      "compute_time_in_status", "wait_for_recorder", "lai2011.eta1",
-                      "lai2011.policy"]
+                      "compute_time_in_status", "wait_for_recorder",
+                      "torque_limited.max_rate", "torque_limited.plan_source"]   # the default law
 N_JOINTS, N_ACTIVE = 3, 2
 
 

@@ -8,7 +8,15 @@ stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the c
 range. The run ends when the recorder stops (balance held for ``--hold`` s or
 ``max_sim_time``), when ``--timeout`` s of wall time pass, on Ctrl-C, or when a node dies;
 then ``OUT/summary.json`` (``armctl episode``'s bag keys) and PNG plots are made from the bag.
-Exit code 0 when the arm was balanced at the end, 1 otherwise, 2 for bad arguments.
+
+Exit codes, the same rule as ``armctl episode``: 0 when the run completed (the recorder's stop
+rule ended it) and its bag and summary are written, whether or not the arm balanced (the
+summary's ``balanced`` says, and the printed headline); 1 when it could not complete (a node
+died, ``--timeout``, Ctrl-C); 2 for bad arguments, a node refusing its parameters included.
+
+``--realtime`` runs the sim in real time at 1 kHz instead of lockstep (the recorder still
+records, commands stamped with the newest state's time): for watching the run live, e.g. with
+``--view``; lockstep runs several times faster than real time.
 
 ``--view [--view-port P]`` also starts ``armctl view`` (:mod:`arm_bringup.live_view`, the
 Foxglove WebSocket server on 127.0.0.1:P, log ``OUT/logs/view.log``) as one more process of
@@ -37,25 +45,66 @@ from arm_experiments.bag_report import HEADLINE, report
 from arm_model import ArmModel
 from arm_sim import parameters as sim_parameters
 from arm_tools.launch import ProcessGroup, local_discovery, node_command
+from arm_tools.parameter_specs import nearest_name
 
-from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, params_file
+from arm_bringup.graph import GRAPHS, PACKAGE, NodeSpec, check_parameter, params_file
 
 CONTAINER = "graph_container"   # arm_bringup.compose
+REALTIME_SIM = ["lockstep:=false", "rate_hz:=1000.0"]   # --realtime
+EXIT_USAGE = 2                   # a node's exit code for bad parameters (arm_tools.node_main)
+# rclpy's console format: [LEVEL] [time] [logger]: message
+_LOGGED_ERROR = re.compile(r"^\[(?:ERROR|FATAL)\] \[[^\]]*\] \[[^\]]*\]: (.*)$")
 VIEW = "view"                    # armctl view, with --view
 
 
 def _overrides(items: list[str] | None, graph: tuple[NodeSpec, ...]) -> dict[str, list[str]]:
-    names = {spec.name for spec in graph}
+    """``--set NODE.PARAM=VALUE`` as ``-p PARAM:=VALUE`` per node, each checked against the
+    node's parameter table first (name, type, range): ValueError naming it, nothing started."""
+    specs = {spec.name: spec for spec in graph}
     out: dict[str, list[str]] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         node, dot, param = key.partition(".")
         if not sep or not dot or not param:
             raise ValueError(f"--set takes NODE.PARAM=VALUE (got {item!r})")
-        if node not in names:
-            raise ValueError(f"--set {item!r}: unknown node {node!r}; nodes: {sorted(names)}")
+        if node not in specs:
+            near = nearest_name(node, specs)
+            hint = f"; did you mean {near!r}?" if near else ""
+            raise ValueError(f"--set {item!r}: unknown node {node!r}{hint} Nodes: "
+                             f"{sorted(specs)}")
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--set {item!r}: cannot parse {value!r} as YAML") from exc
+        try:
+            check_parameter(specs[node], param, parsed)
+        except ValueError as exc:
+            raise ValueError(f"--set {item!r}: {exc}") from exc
         out.setdefault(node, []).append(f"{param}:={value}")
     return out
+
+
+def _flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{lai2011: {eta1: 0.58}}`` -> ``{"lai2011.eta1": 0.58}`` (ROS parameter names)."""
+    out: dict[str, Any] = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def check_params_file(path: Path, graph: tuple[NodeSpec, ...]) -> None:
+    """Every parameter of the graph's file is one of its node's (the nodes check it again)."""
+    data = yaml.safe_load(path.read_text()) or {}
+    for spec in graph:
+        section = (data.get(spec.name) or {}).get("ros__parameters") or {}
+        for name, value in _flatten(section).items():
+            try:
+                check_parameter(spec, name, value)
+            except ValueError as exc:
+                raise ValueError(f"{path}: {exc}") from exc
 
 
 def _node_params(path: Path, node: str, extra: list[str]) -> dict[str, Any]:
@@ -77,6 +126,19 @@ def _sim_factor(log: Path, fallback: float) -> float:
     return float(found[-1]) if found else fallback
 
 
+def error_line(log: Path) -> str:
+    """Why a node died, from its log: its last ERROR/FATAL message (without rclpy's level,
+    time and name prefix), else the last line of a traceback, else its last line."""
+    lines = [line.strip() for line in
+             (log.read_text(errors="replace").splitlines() if log.exists() else [])]
+    lines = [line for line in lines if line]
+    for line in reversed(lines):
+        found = _LOGGED_ERROR.match(line)
+        if found:
+            return found.group(1)
+    return lines[-1] if lines else "(its log is empty)"
+
+
 def view_command(port: int, sim: dict[str, Any]) -> list[str]:
     """``armctl view`` for the graph: the sim's model (energy) and torque limits (commands)."""
     argv = [sys.executable, "-m", "arm_tools.cli", "view", "--port", str(port),
@@ -89,7 +151,7 @@ def view_command(port: int, sim: dict[str, Any]) -> list[str]:
 
 def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s: float | None,
               sets: list[str] | None = None, plots: bool = True, compose: bool = False,
-              view_port: int | None = None) -> int:
+              view_port: int | None = None, realtime: bool = False) -> int:
     if package != PACKAGE or graph_name not in GRAPHS:
         raise ValueError(f"no graph {graph_name!r} in package {package!r}; known: "
                          f"{[f'{PACKAGE} {g}' for g in GRAPHS]}")
@@ -107,11 +169,17 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
         raise ValueError(f"output bag {str(bag_dir)!r} already exists: choose a new --out")
     extra = _overrides(sets, graph)
     params = params_file(graph_name)
+    check_params_file(params, graph)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     recorder = next(spec for spec in graph if spec.ends_run)
     extra.setdefault(recorder.name, []).insert(0, f"output:={bag_dir.resolve()}")
     if hold_s is not None:
         extra[recorder.name].append(f"hold_s:={hold_s}")
+    if realtime:
+        # The sim steps on the wall clock; the recorder pairs each command with the newest
+        # state (the controller may skip states in real time). --set values still win.
+        extra.setdefault("sim_node", [])[:0] = REALTIME_SIM
+        extra[recorder.name].insert(0, "pair_commands:=false")
     if view_port is not None:
         sim0 = _node_params(params, "sim_node", extra.get("sim_node", []))
         if sim0.get("lockstep"):
@@ -159,6 +227,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
             names.append(VIEW)
         print(f"armctl launch: started {names} (logs in {out / 'logs'})", flush=True)
         ender = CONTAINER if compose else recorder.name
+        dead: tuple[str, int | None] | None = None
         try:
             first = group.wait_any(timeout_s)
             code = None if first is None else group.returncodes()[first]
@@ -168,6 +237,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
                 outcome = "recorder finished"
             else:
                 outcome = f"{first!r} exited with code {code}"
+                dead = (first, code)
         except KeyboardInterrupt:
             outcome = "interrupted"
         if ender in group.running():
@@ -182,6 +252,14 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     # The wall time includes starting and stopping the nodes: not the --timeout itself.
     print(f"armctl launch: {outcome}; {wall:.1f} s in all, starting and stopping included",
           flush=True)
+    if dead is not None:
+        name, code = dead
+        log_path = out / "logs" / f"{CONTAINER if compose else name}.log"
+        why = f"{name}: {error_line(log_path)} (log {log_path})"
+        if code == EXIT_USAGE:     # the node refused its parameters: nothing ran
+            print(f"armctl: error: {why}", file=sys.stderr, flush=True)
+            return EXIT_USAGE
+        print(f"armctl launch: {why}", flush=True)
     if not (bag_dir / "metadata.yaml").exists():
         print(f"armctl launch: no bag was written; see {out / 'logs'}", flush=True)
         return 1
@@ -215,7 +293,7 @@ def run_graph(package: str, graph_name: str, out: Path, timeout_s: float, hold_s
     write_json(out / "summary.json", summary)
     print(json.dumps({k: summary.get(k) for k in HEADLINE}, indent=1, default=str))
     print(f"wrote {out / 'summary.json'}, {bag_dir} and {len(pngs)} plots", flush=True)
-    return 0 if summary["balanced"] else 1
+    return 0 if outcome == "recorder finished" else 1
 
 
 def register_launch(sub: Any) -> None:
@@ -239,6 +317,9 @@ def register_launch(sub: Any) -> None:
                         "log logs/view.log)")
     parser.add_argument("--view-port", type=int, default=None,
                         help="the view's port (implies --view; default 8765, 0 = a free one)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="the sim in real time at 1 kHz instead of lockstep (for watching "
+                        "it live, e.g. with --view); the recorder still records")
 
     def run(args: argparse.Namespace) -> int:
         from arm_bringup.view_cli import DEFAULT_PORT
@@ -247,6 +328,6 @@ def register_launch(sub: Any) -> None:
                 else DEFAULT_PORT if args.view else None)
         return run_graph(args.package, args.graph, args.out, args.timeout, args.hold,
                          args.sets, plots=not args.no_plots, compose=args.compose,
-                         view_port=port)
+                         view_port=port, realtime=args.realtime)
 
     parser.set_defaults(func=run)

@@ -26,77 +26,22 @@ from typing import Any
 
 from arm_model import ArmModel
 from arm_model.plant import PlantConfig, check_state, integration_substeps
+from arm_tools.parameter_specs import (
+    ParameterSpec,
+    ParameterSpecError,
+    Range,
+    check_value,
+    unknown_parameter_message,
+)
 
 from arm_sim.errors import SimError
 
+NODE = "sim_node"
+#: where a user finds the list (named in the refusal of an unknown parameter)
+WHERE = "arm_sim/parameters.py; README 'sim_node'"
+
 #: Lai 2011 section 5: the initial state of the paper's simulations
 PAPER_X0 = (math.pi, 0.0, math.pi / 8, 0.0, 0.0, 0.0)
-
-#: ROS 2 parameter types of the table (rcl_interfaces ParameterType names, lower case)
-TYPES = ("bool", "integer", "double", "string", "double_array", "string_array")
-
-
-@dataclass(frozen=True)
-class Range:
-    """A numeric interval (for arrays: of every element); ``low_open`` / ``high_open``
-    exclude the bound; ``unit`` for the text (``> 0 Hz``, ``in (0, 2]``)."""
-
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    high_open: bool = False
-    unit: str = ""
-
-    def contains(self, value: float) -> bool:
-        above = value > self.low if self.low_open else value >= self.low
-        below = value < self.high if self.high_open else value <= self.high
-        return bool(above and below)
-
-    def __contains__(self, value: float) -> bool:
-        return self.contains(value)
-
-    def __str__(self) -> str:
-        """``> 0``, ``>= 0`` for half-lines, else ``in [low, high]`` / ``in (low, high)``."""
-        if self.high == math.inf and self.low != -math.inf:
-            text = f"{'>' if self.low_open else '>='} {self.low:g}"
-        elif self.low == -math.inf and self.high != math.inf:
-            text = f"{'<' if self.high_open else '<='} {self.high:g}"
-        else:
-            text = (f"in {'(' if self.low_open or self.low == -math.inf else '['}{self.low:g}, "
-                    f"{self.high:g}{')' if self.high_open or self.high == math.inf else ']'}")
-        return f"{text} {self.unit}".rstrip()
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One parameter: its name, default, ROS 2 type (``TYPES``), allowed range (numbers;
-    for arrays every element's; None: any value of the type) and description."""
-
-    name: str
-    default: Any
-    type: str
-    range: Range | None
-    description: str
-
-    def __post_init__(self) -> None:
-        if self.type not in TYPES:
-            raise ValueError(f"ParameterSpec {self.name!r}: type must be one of {TYPES} "
-                             f"(got {self.type!r})")
-
-    def constraints(self) -> str:
-        """What the value must be, in words (``a number > 0``, ``a list of numbers, each
-        >= 0``)."""
-        words = _WORDS[self.type]
-        if self.range is None:
-            return words
-        return (f"{words}, each {self.range}" if self.type.endswith("_array")
-                else f"{words} {self.range}")
-
-
-_WORDS = {"bool": "true or false", "integer": "an integer", "double": "a number",
-          "string": "a string", "double_array": "a list of numbers",
-          "string_array": "a list of strings"}
-
 
 def _at_least(low: float, unit: str = "", open_low: bool = False) -> Range:
     return Range(low, math.inf, low_open=open_low, high_open=True, unit=unit)
@@ -169,29 +114,27 @@ def defaults() -> dict[str, Any]:
     return {spec.name: spec.default for spec in PARAMETERS}
 
 
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def check_value(spec: ParameterSpec, value: Any) -> Any:
-    """The value as the node uses it (arrays as tuples, numbers as float / int, finite);
-    SimError naming the parameter, its type and range otherwise."""
-    rng = spec.range
-    if spec.type in ("double", "integer", "bool", "string"):
-        ok = {"double": lambda v: _number(v) and math.isfinite(v),
-              "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
-              "bool": lambda v: isinstance(v, bool),
-              "string": lambda v: isinstance(v, str) and v != ""}[spec.type](value)
-        if not ok or (rng is not None and value not in rng):
-            what = "a non-empty string" if spec.type == "string" else spec.constraints()
-            raise SimError(f"parameter {spec.name} must be {what} (got {value!r})")
-        return float(value) if spec.type == "double" else value
-    items = _sequence(value)
-    element_ok = ((lambda v: isinstance(v, str)) if spec.type == "string_array" else
-                  (lambda v: _number(v) and math.isfinite(v) and (rng is None or v in rng)))
-    if items is None or not all(element_ok(v) for v in items):
-        raise SimError(f"parameter {spec.name} must be {spec.constraints()} (got {value!r})")
-    return tuple(items) if spec.type == "string_array" else tuple(float(v) for v in items)
+def converted(spec: ParameterSpec, value: Any) -> Any:
+    """The value as the node uses it (arrays as tuples, doubles as finite floats), after the
+    shared type and range check (``arm_tools.parameter_specs.check_value``); SimError naming
+    the parameter, its type and range otherwise."""
+    array_type = spec.type.endswith("_array")
+    items = _sequence(value) if array_type else [value]
+    try:
+        check_value(spec, items if array_type and items is not None else value, NODE)
+    except ParameterSpecError as exc:
+        raise SimError(str(exc)) from exc
+    assert items is not None     # check_value refused what is not a list
+    if spec.type in ("double", "double_array") and not all(math.isfinite(v) for v in items):
+        raise SimError(f"{NODE} parameter {spec.name} must be {spec.constraints()} "
+                       f"(got {value!r}): {spec.description}")
+    if spec.type == "string" and value == "":
+        raise SimError(f"{NODE} parameter {spec.name} must be a non-empty string (got '')")
+    if spec.type == "double":
+        return float(value)
+    if spec.type == "double_array":
+        return tuple(float(v) for v in items)
+    return tuple(items) if spec.type == "string_array" else value
 
 
 def _sequence(value: Any) -> list[Any] | None:
@@ -207,10 +150,9 @@ def read(values: Mapping[str, Any]) -> dict[str, Any]:
     """Every parameter checked (``check_value``); missing ones take their default."""
     unknown = sorted(set(values) - set(SPECS))
     if unknown:
-        raise SimError(f"sim_node has no parameter {unknown[0]!r}; its parameters: "
-                       f"{[spec.name for spec in PARAMETERS]}")
+        raise SimError(unknown_parameter_message(NODE, unknown[0], SPECS, WHERE))
     merged = {**defaults(), **values}
-    return {spec.name: check_value(spec, merged[spec.name]) for spec in PARAMETERS}
+    return {spec.name: converted(spec, merged[spec.name]) for spec in PARAMETERS}
 
 
 @dataclass(frozen=True)

@@ -32,16 +32,11 @@ import arm_tools.node_main  # noqa: F401 - first: quiet signals during the impor
 from arm_interfaces.srv import SetState
 from arm_model import ArmModel
 from arm_tools.node_main import run_node
+from arm_tools.node_parameters import declare_parameters, refuse_unknown_overrides
 from arm_tools.topics import CLOCK, COMMANDS, JOINT_STATES
 from arm_tools.wire import Float64ArrayCodec, JointStateEncoder
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.exceptions import InvalidParameterValueException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -54,8 +49,7 @@ from arm_sim.errors import CommandError, SimError
 from arm_sim.parameters import (
     PARAMETERS,
     SPECS,
-    ParameterSpec,
-    check_value,
+    WHERE,
     plant_config,
     read,
     sim_settings,
@@ -63,24 +57,7 @@ from arm_sim.parameters import (
 from arm_sim.schedule import LockstepGate, RealTimeSchedule, SimulatedArm
 
 HISTORY_DEPTH = 10000   # samples: > 3 s of states at the lockstep graph's speed
-_INT64_MAX = 2**63 - 1
-
-
-def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """The ROS descriptor of a table entry: description, what the value must be
-    (additional_constraints: type and exact interval) and the range (closed, as ROS ranges
-    are). Numbers are dynamically typed so that `rate_hz:=1000` (an int) is accepted as well
-    as 1000.0."""
-    out = ParameterDescriptor(description=spec.description, dynamic_typing=True,
-                              additional_constraints=spec.constraints())
-    rng = spec.range
-    if rng is not None and spec.type == "double":
-        out.floating_point_range = [FloatingPointRange(from_value=float(rng.low),
-                                                       to_value=float(rng.high), step=0.0)]
-    elif rng is not None and spec.type == "integer":
-        high = _INT64_MAX if math.isinf(rng.high) else int(rng.high)
-        out.integer_range = [IntegerRange(from_value=int(rng.low), to_value=high, step=0)]
-    return out
+WAITING_LOG_S = 5.0     # lockstep before t = 0: say what the sim waits for this often
 
 
 def _stamp(t_ns: int) -> Time:
@@ -91,7 +68,8 @@ class SimNode(Node):
     def __init__(self, **node_options: Any) -> None:
         # node_options: rclpy Node keywords (cli_args, context, ...) for composition
         super().__init__("sim_node", **node_options)
-        given = {spec.name: self._declare(spec) for spec in PARAMETERS}
+        given = declare_parameters(self, PARAMETERS)
+        refuse_unknown_overrides(self, WHERE)
         values = read(given)
         model = ArmModel.from_source(values["model"])
         settings = sim_settings(values, model)
@@ -118,6 +96,7 @@ class SimNode(Node):
         self.started = not self.lockstep
         self.rejected = 0
         self._matched_at = math.inf
+        self._waiting_said = -math.inf
         self._last_reject_warning = -math.inf
 
         # Reliable with a deep writer history: a sample Fast DDS dropped on the way to a lagging
@@ -147,17 +126,6 @@ class SimNode(Node):
             self.schedule.restart(self._wall_start, 0)
             self._publish()
 
-    def _declare(self, spec: ParameterSpec) -> Any:
-        """Declare a table entry; its value (checked by ``read``)."""
-        try:
-            return self.declare_parameter(spec.name, spec.default, descriptor(spec)).value
-        except InvalidParameterValueException:
-            # Outside the descriptor's range: the value without it, for read's message.
-            plain = ParameterDescriptor(description=spec.description, dynamic_typing=True)
-            value = self.declare_parameter(spec.name, spec.default, plain).value
-            check_value(spec, value)
-            raise
-
     def on_exit(self) -> None:
         """The statistics line, once, on the way out (after a signal too)."""
         if self.started:
@@ -170,14 +138,17 @@ class SimNode(Node):
         wall = time.monotonic() - self._wall_start
         steps = self.arm.steps
         lat = sorted(self.latencies)
-        p50 = lat[len(lat) // 2] * 1e6 if lat else math.nan
-        p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6 if lat else math.nan
+        if lat:
+            p50 = lat[len(lat) // 2] * 1e6
+            p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))] * 1e6
+            latency = f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)"
+        else:
+            latency = "latency: no commands"
         return (f"{steps} steps ({self.arm.t:.3f} s sim time) in {wall:.3f} s wall: "
                 f"{steps / wall if wall > 0 else 0:.0f} steps/s, real-time factor "
                 f"{self.arm.t / wall if wall > 0 else 0:.2f}, late periods "
                 f"{self.schedule.late}, skipped periods {self.schedule.skipped}, rejected "
-                f"commands {self.rejected}, state->command "
-                f"latency p50 {p50:.0f} us p99 {p99:.0f} us ({len(lat)} commands)")
+                f"commands {self.rejected}, state->command {latency}")
 
     # -- publishing -----------------------------------------------------------------
     def _publish(self) -> None:
@@ -239,7 +210,14 @@ class SimNode(Node):
         if not self.started:
             # Lockstep starts once the controller (and recorder) listen, so t = 0 is seen;
             # the writer sees a match before the reader side does, hence the extra half second.
-            if self._subscribers() < self.start_subscribers:
+            subscribers = self._subscribers()
+            if (subscribers < self.start_subscribers
+                    and now - self._waiting_said >= WAITING_LOG_S):   # at once, then every 5 s
+                self._waiting_said = now
+                self.get_logger().info(
+                    f"lockstep: waiting for {self.start_subscribers} /joint_states "
+                    f"subscriber(s) before t = 0 (start_subscribers; {subscribers} now)")
+            if subscribers < self.start_subscribers:
                 self._matched_at = math.inf
             elif self._matched_at == math.inf:
                 self._matched_at = now

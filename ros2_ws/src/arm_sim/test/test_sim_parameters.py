@@ -13,13 +13,13 @@ from arm_sim.errors import SimError
 from arm_sim.parameters import (
     PAPER_X0,
     PARAMETERS,
-    TYPES,
-    check_value,
+    converted,
     defaults,
     plant_config,
     read,
     sim_settings,
 )
+from arm_tools.parameter_specs import TYPES
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def test_the_table_is_consistent() -> None:
     assert len(names) == len(set(names))
     for spec in PARAMETERS:
         assert spec.type in TYPES and spec.description
-        check_value(spec, spec.default)          # every default passes its own check
+        converted(spec, spec.default)            # every default passes its own check
     # every field of the plant is reachable from a parameter
     plant_fields = set(PlantConfig.__dataclass_fields__)
     renamed = {"scale": "plant_scale", "settings": "plant_settings"}
@@ -89,7 +89,7 @@ def test_every_plant_option_maps_onto_the_plant_config(model: ArmModel) -> None:
     ("delay_steps", 1.0, "parameter delay_steps must be an integer >= 0"),
     ("torque_noise", -1.0, "parameter torque_noise must be a number >= 0 N m"),
     ("perturbations", [1.0, "a"], "parameter perturbations must be a list of numbers"),
-    ("no_such_parameter", 1.0, "sim_node has no parameter 'no_such_parameter'"),
+    ("no_such_parameter", 1.0, "unknown parameter 'no_such_parameter' for sim_node"),
 ])
 def test_bad_values_name_the_parameter_and_its_range(name: str, value: object,
                                                      match: str) -> None:
@@ -132,7 +132,7 @@ def test_settings_checked_against_the_model(model: ArmModel) -> None:
 
 def test_descriptors_give_type_and_range() -> None:
     from arm_sim.parameters import SPECS
-    from arm_sim.sim_node import descriptor
+    from arm_tools.node_parameters import parameter_descriptor as descriptor
 
     rate = descriptor(SPECS["rate_hz"])
     assert rate.dynamic_typing and "stepping rate" in rate.description

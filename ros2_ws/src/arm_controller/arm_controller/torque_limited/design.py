@@ -13,7 +13,6 @@ period of the plant saturating at the limits.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -294,7 +293,7 @@ def design_plan(model: ArmModel, settings: Mapping[str, Any], limits: Array, key
     """The stored plan for ``key``: gains, verified level set and a swing-up that
     ``controller_for(candidate)`` flies (:func:`accepts_plan`); a progress bar on stderr.
     ``settings``: :func:`.parameters.plan_settings`. ControllerError if no plan is flown."""
-    from tqdm import tqdm  # planning only
+    from ..progress import progress_bar  # planning only: imports tqdm
 
     dt = settings["plan_dt"]
     e0 = model.upright_energy
@@ -319,8 +318,9 @@ def design_plan(model: ArmModel, settings: Mapping[str, Any], limits: Array, key
         candidate = stored_plan(plan, level, {})
         return accepts_plan(model, candidate, controller_for(candidate), limits)
 
-    label = f"torque_limited: planning {model.params.name} at {planning.tolist()} N m"
-    with tqdm(total=len(_CANDIDATES) + 1, desc=label, unit="step", file=sys.stderr) as bar:
+    label = (f"planning {model.params.name} at "
+             f"{', '.join(f'{v:.4g}' for v in planning)} N m")
+    with progress_bar(total=len(_CANDIDATES) + 1, desc=label, unit="step") as bar:
         bar.set_postfix_str("region of attraction")
         level = settings["roa_level"]
         if level is None:
