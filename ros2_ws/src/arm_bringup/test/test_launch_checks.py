@@ -53,7 +53,8 @@ def test_known_names_pass_the_check() -> None:
 @pytest.mark.ros
 @pytest.mark.parametrize("setting, compose, message", [
     ("swingup.controller=foo", False, "swingup: unknown controller 'foo'; available: "),
-    ("sim_node.dt=0.0003", True, "graph_container: dt must be > 0 and divide the period"),
+    ("sim_node.dt=0.0003", True, "graph_container: parameter dt: dt must be > 0 and divide "
+                                 "the period 1/rate_hz = 0.001 s into whole RK4 steps"),
 ])
 def test_a_node_that_refuses_its_parameters_is_named_with_its_error(
         tmp_path: Path, ros_env: dict[str, str], setting: str, compose: bool,

@@ -180,8 +180,7 @@ def sim_settings(values: Mapping[str, Any], model: ArmModel) -> SimSettings:
     period = 1.0 / rate
     try:
         substeps = (1 if values["dt"] == 0 else
-                    integration_substeps(period, values["dt"], f"the period 1/rate_hz = {period}"
-                                         " s"))
+                    integration_substeps(period, values["dt"], "the period 1/rate_hz"))
     except ValueError as exc:
         raise SimError(f"parameter dt: {exc}") from exc
     size = model.state_size
